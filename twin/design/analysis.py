@@ -82,6 +82,7 @@ class SurfaceAnalysis:
     ka: np.ndarray | None = None  # normal curvature along the span (na, nb), 1/m
     along: np.ndarray | None = None  # cumulative arc length along the span (na, nb), m
     across: np.ndarray | None = None  # cumulative arc length across it (na, nb), m
+    _strips: dict = field(default_factory=dict, repr=False, compare=False)  # strips_for's memo
 
     @property
     def support_depth(self) -> float:
@@ -97,18 +98,67 @@ def _arc(p: np.ndarray, axis: int) -> np.ndarray:
     return np.pad(c, pad)
 
 
-def analyse(scene: DesignScene, params: GroupingParams | None = None) -> SurfaceAnalysis:
-    """Span, widths and the ideal depth of ``scene``'s surface (see the module docstring)."""
+_GEOMETRY: dict = {}
+_ANALYSES: dict = {}
+_MEMO_MAX = 8
+
+
+def _put(memo: dict, key, val):
+    if len(memo) >= _MEMO_MAX:
+        memo.pop(next(iter(memo)))
+    memo[key] = val
+    return val
+
+
+def _frozen(*arrays: np.ndarray) -> tuple[np.ndarray, ...]:
+    for x in arrays:
+        x.setflags(write=False)
+    return arrays
+
+
+def _geometry(scene: DesignScene) -> tuple[np.ndarray, ...]:
+    """``(a, b, P, along, across, ka)`` of the scene's span surface on the analysis grid
+    (read-only arrays, memoised per scene: the generative loop analyses one scene with
+    thousands of parameter sets, and the surface evaluation is most of :func:`analyse`)."""
+    try:
+        return _GEOMETRY[scene]
+    except KeyError:
+        pass
+    except TypeError:  # an unhashable scene: no memo
+        return _geometry_of(scene)
+    return _put(_GEOMETRY, scene, _geometry_of(scene))
+
+
+def _geometry_of(scene: DesignScene) -> tuple[np.ndarray, ...]:
     from twin.design.scene import span_surface
 
-    params = params or GroupingParams()
     ss = span_surface(scene)
     a = np.linspace(0.0, 1.0, _NA)
     b = np.linspace(0.0, 1.0, _NB)
     A, B = np.meshgrid(a, b, indexing="ij")
     P = ss.points(A, B)  # (na, nb, 3)
-    along = _arc(P, 0)  # (na, nb)
-    across = _arc(P, 1)
+    return _frozen(a, b, P, _arc(P, 0), _arc(P, 1), ss.curvatures(A, B)["ka"])
+
+
+def analyse(scene: DesignScene, params: GroupingParams | None = None) -> SurfaceAnalysis:
+    """Span, widths and the ideal depth of ``scene``'s surface (see the module docstring).
+
+    Memoised on the scene and the parameters it reads (``flank_angle``, ``depth_scale``,
+    ``corrugations``); the result's arrays are read-only and shared between callers.
+    """
+    params = params or GroupingParams()
+    key = (scene, params.flank_angle, params.depth_scale, params.corrugations)
+    try:
+        return _ANALYSES[key]
+    except KeyError:
+        pass
+    except TypeError:
+        return _analyse(scene, params)
+    return _put(_ANALYSES, key, _analyse(scene, params))
+
+
+def _analyse(scene: DesignScene, params: GroupingParams) -> SurfaceAnalysis:
+    a, b, P, along, across, ka = _geometry(scene)
     span_length = float(np.mean(along[-1]))
     ends = ("u0", "u1") if scene.span == "u" else ("v0", "v1")
     n_end = sum(1 for s in {sp.edge for sp in scene.supports} if s in ends)
@@ -135,10 +185,11 @@ def analyse(scene: DesignScene, params: GroupingParams | None = None) -> Surface
         n = max(1, int(round(cross[k] / pitch)))
     mid = across[_NA // 2]
     b_of_s = np.interp(np.linspace(0, 1, _NB), mid / mid[-1], b)
+    depth, b_of_s = _frozen(depth, b_of_s)
     return SurfaceAnalysis(a=a, span_length=span_length, effective_span=l_eff, cantilever=cantilever,
                            load=float(q), depth=depth, cross_width=cross, corrugations=n, b_of_s=b_of_s,
                            notes={"h_max": h_max, "load_factor": f_q, "rule": DEPTH_RULE_SOURCE},
-                           b=b, grid=P, ka=ss.curvatures(A, B)["ka"], along=along, across=across)
+                           b=b, grid=P, ka=ka, along=along, across=across)
 
 
 def strips_for(scene: DesignScene, an: SurfaceAnalysis, branching: list[int] | tuple[int, ...] | None = None,
@@ -168,28 +219,11 @@ def strips_for(scene: DesignScene, an: SurfaceAnalysis, branching: list[int] | t
     for idx, (s0, s1, parent, sub, side, ln, m) in enumerate(bounds):
         if side == 0 and ln == 0 and idx > 0:
             sub_index += 1
-        b0 = float(np.interp(s0, fr, an.b_of_s))
-        b1 = float(np.interp(s1, fr, an.b_of_s))
-        bm = 0.5 * (b0 + b1)
-        stations = _column(an, bm, an.along)
-        # half pitch (or its lane share) across the strip: along-surface distance between its seams
-        half = _column(an, b1, an.across) - _column(an, b0, an.across)
         kb = branching[parent]
-        h = an.depth / kb
-        widths = np.sqrt(half ** 2 + (h / m) ** 2)
-        # long side: the ridge edge is offset by +h/2 along the normal, the valley by -h/2
-        # (a lane's seams by its share h/m of that); a seam offset d along the normal changes
-        # length by -k_a * d per metre.
-        ka = _column(an, bm, an.ka)
-        ds = np.diff(stations)
-        hl = h / m
-        dl = float(np.sum(0.5 * (-(ka[1:] * hl[1:]) - (ka[:-1] * hl[:-1])) * ds))  # L_up - L_down
-        right_is_up = side == 0  # side 0 rises valley -> ridge left to right
-        if abs(dl) <= length_tol / 2:
-            long_side = 0
-        else:
-            up_longer = dl > 0
-            long_side = 1 if right_is_up == up_longer else -1
+        geo = an._strips.get((s0, s1, kb, m, side, length_tol))
+        if geo is None:
+            geo = an._strips[(s0, s1, kb, m, side, length_tol)] = _strip_geometry(an, s0, s1, kb, m, side, length_tol, fr)
+        stations, widths, h, b0, b1, long_side = geo
         if idx == 0:
             left = "edge"
         elif ln > 0:
@@ -203,12 +237,41 @@ def strips_for(scene: DesignScene, an: SurfaceAnalysis, branching: list[int] | t
         else:
             right = "ridge" if side == 0 else "valley"
         specs.append(StripSpec(
-            index=idx, corrugation=sub_index, side=side, parent=parent, length=float(stations[-1]),
-            stations=tuple(float(x) for x in stations), widths=tuple(float(x) for x in widths),
-            depths=tuple(float(x) for x in h), seam_b=(b0, b1), seam_kinds=(left, right),
+            index=idx, corrugation=sub_index, side=side, parent=parent, length=stations[-1],
+            stations=stations, widths=widths, depths=h, seam_b=(b0, b1), seam_kinds=(left, right),
             long_side=long_side, reference_stiffness=E * t, lane=ln, lanes=m,
         ))
     return specs
+
+
+def _strip_geometry(an: SurfaceAnalysis, s0: float, s1: float, kb: int, m: int, side: int, length_tol: float,
+                    fr: np.ndarray) -> tuple:
+    """``(stations, widths, depths, b0, b1, long_side)`` of the strip between cross-width
+    fractions ``s0, s1`` of a corrugation branched ``kb`` times with ``m`` lanes per flank
+    (tuples of floats, as :class:`StripSpec` holds them; memoised on ``an`` by the caller)."""
+    b0 = float(np.interp(s0, fr, an.b_of_s))
+    b1 = float(np.interp(s1, fr, an.b_of_s))
+    bm = 0.5 * (b0 + b1)
+    stations = _column(an, bm, an.along)
+    # half pitch (or its lane share) across the strip: along-surface distance between its seams
+    half = _column(an, b1, an.across) - _column(an, b0, an.across)
+    h = an.depth / kb
+    widths = np.sqrt(half ** 2 + (h / m) ** 2)
+    # long side: the ridge edge is offset by +h/2 along the normal, the valley by -h/2
+    # (a lane's seams by its share h/m of that); a seam offset d along the normal changes
+    # length by -k_a * d per metre.
+    ka = _column(an, bm, an.ka)
+    ds = np.diff(stations)
+    hl = h / m
+    dl = float(np.sum(0.5 * (-(ka[1:] * hl[1:]) - (ka[:-1] * hl[:-1])) * ds))  # L_up - L_down
+    right_is_up = side == 0  # side 0 rises valley -> ridge left to right
+    if abs(dl) <= length_tol / 2:
+        long_side = 0
+    else:
+        up_longer = dl > 0
+        long_side = 1 if right_is_up == up_longer else -1
+    return (tuple(float(x) for x in stations), tuple(float(x) for x in widths), tuple(float(x) for x in h),
+            b0, b1, long_side)
 
 
 def seam_offset(spec: StripSpec, right: bool) -> float:

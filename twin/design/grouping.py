@@ -40,6 +40,50 @@ __all__ = ["Candidates", "Rules", "build_candidates", "rules_for", "slot_options
 
 _DEBUG = False
 
+#: Memo of the stock-only work of :func:`group` (classification, candidate arrays), keyed by
+#: the pieces' content: the generative loop groups the same stock with thousands of
+#: parameter sets, and classifying the canopy stock alone costs ~3x a whole search.
+_MEMO: dict[tuple, object] = {}
+_MEMO_MAX = 8
+
+
+def _memo(key: tuple, make):
+    if key in _MEMO:
+        return _MEMO[key]
+    val = make()
+    if len(_MEMO) >= _MEMO_MAX:
+        _MEMO.pop(next(iter(_MEMO)))
+    _MEMO[key] = val
+    return val
+
+
+def _stock_key(pieces: Sequence[Piece]) -> tuple:
+    """What the classification and the candidates depend on, per piece."""
+    return tuple((p.id, p.metal, p.thickness, p.outline) for p in pieces)
+
+
+def _classified(pieces: Sequence[Piece], key: tuple) -> list[Classification]:
+    from twin.stock.classify import classify_many
+
+    return _memo(("cls", key), lambda: classify_many(list(pieces)))
+
+
+def _candidates(pieces: Sequence[Piece], classifications: Sequence[Classification], allow_partition: bool,
+                key: tuple) -> Candidates:
+    """:func:`build_candidates`, memoised on the stock and its classifications (read-only arrays)."""
+    def make():
+        cand = build_candidates(pieces, classifications, allow_partition)
+        for v in vars(cand).values():
+            if isinstance(v, np.ndarray):
+                v.setflags(write=False)
+        return cand
+
+    try:
+        ck = hash(tuple(classifications))
+    except TypeError:
+        return build_candidates(pieces, classifications, allow_partition)
+    return _memo(("cand", key, ck, tuple(c.piece_id for c in classifications), allow_partition), make)
+
 
 @dataclass
 class _Placed:
@@ -462,14 +506,13 @@ def group(scene: DesignScene, pieces: Sequence[Piece], classifications: Sequence
     the r-th ranked first piece, a larger tie-break jitter) and the cheapest layout wins.
     """
     params = params or GroupingParams()
+    key = _stock_key(pieces)
     if classifications is None:
-        from twin.stock.classify import classify_many
-
-        classifications = classify_many(list(pieces))
+        classifications = _classified(pieces, key)
     best = None
     for r in range(max(1, params.restarts)):
         try:
-            lay = _group_once(scene, pieces, classifications, replace(params, seed=params.seed + r, restart=r))
+            lay = _group_once(scene, pieces, classifications, replace(params, seed=params.seed + r, restart=r), key)
         except DesignInfeasible:
             if r == max(1, params.restarts) - 1 and best is None:
                 raise
@@ -479,14 +522,14 @@ def group(scene: DesignScene, pieces: Sequence[Piece], classifications: Sequence
     return replace(best, params=params)
 
 
-def _group_once(scene: DesignScene, pieces: Sequence[Piece], classifications: Sequence[Classification] | None,
-                params: GroupingParams) -> Layout:
+def _group_once(scene: DesignScene, pieces: Sequence[Piece], classifications: Sequence[Classification],
+                params: GroupingParams, key: tuple | None = None) -> Layout:
     from twin.design.analysis import analyse, strips_for
 
     params = params or GroupingParams()
     t0 = time.perf_counter()
     an = analyse(scene, params)
-    cand = build_candidates(pieces, classifications, params.allow_partition)
+    cand = _candidates(pieces, classifications, params.allow_partition, key or _stock_key(pieces))
     rules = rules_for(scene, params, an.cantilever)
     if len(cand) == 0:
         raise DesignInfeasible(f"scene {scene.name}: the stock has no usable piece (metal and thickness known)")
@@ -508,7 +551,13 @@ def _group_once(scene: DesignScene, pieces: Sequence[Piece], classifications: Se
     se.improve_budget = max(1, params.improve_nodes // max(n, 1))
     attempts = 0
     for c in range(n):
+        failed: set[int] = set()
         for ci, (branching[c], lanes[c]) in enumerate(configs):
+            # k branches of m lanes each give the same strips, widths and rises as k' x m'
+            # with k m = k' m' (the (2, 1) flank quarters are the (1, 2) lanes): a product
+            # that failed fails again (the last config, the largest product, is always new)
+            if branching[c] * lanes[c] in failed and ci < len(configs) - 1:
+                continue
             attempts += 1
             specs = strips_for(scene, an, branching, rules.tol_l, lanes)
             begin = min(k for k, sp in enumerate(specs) if sp.parent == c)
@@ -516,6 +565,7 @@ def _group_once(scene: DesignScene, pieces: Sequence[Piece], classifications: Se
             se.set_specs(specs, begin)
             if _widths_available(se, begin, end) and se.run(begin, end):
                 break
+            failed.add(branching[c] * lanes[c])
             if _DEBUG:
                 print("attempt", attempts, "fail", se.fail, "branching", branching, "lanes", lanes, "nodes", se.nodes)
             if ci == len(configs) - 1:
