@@ -28,34 +28,44 @@ from twin.records.design import DesignScene, FoldEdge, Layout, MeshGraph, Neighb
 __all__ = ["build_mesh_graph", "mesh_summary"]
 
 
-def build_mesh_graph(layout: Layout, scene: DesignScene, outlines: dict[str, tuple] | None = None) -> MeshGraph:
-    """The :class:`MeshGraph` of ``layout`` on ``scene`` (``outlines``: piece id → stock outline)."""
-    from twin.design.analysis import analyse, seam_offset
+_SURF: dict[int, tuple] = {}
+
+
+def _surface_of(scene: DesignScene) -> tuple:
+    """Per scene (cached on the object: the loop builds hundreds of graphs on one scene):
+    its span surface, the analysis grid's points (N, 3) m and unit normals (N, 3), and a
+    k-d tree over the points.  None of it depends on the grouping parameters."""
+    hit = _SURF.get(id(scene))
+    if hit is not None and hit[0] is scene:
+        return hit[1:]
+    from scipy.spatial import cKDTree
+
+    from twin.design.analysis import analyse
     from twin.design.scene import span_surface
 
     ss = span_surface(scene)
-    an = analyse(scene, layout.params)
+    an = analyse(scene)  # a, b and the grid are the same for every GroupingParams
+    AA, BB = np.meshgrid(an.a, an.b, indexing="ij")
+    grid = np.asarray(an.grid, float).reshape(-1, 3)
+    normals = np.asarray(ss.normals(AA, BB), float).reshape(-1, 3)
+    if len(_SURF) > 8:
+        _SURF.clear()
+    _SURF[id(scene)] = (scene, ss, np.asarray(an.a, float), cKDTree(grid), normals)
+    return _SURF[id(scene)][1:]
+
+
+def build_mesh_graph(layout: Layout, scene: DesignScene, outlines: dict[str, tuple] | None = None) -> MeshGraph:
+    """The :class:`MeshGraph` of ``layout`` on ``scene`` (``outlines``: piece id → stock outline)."""
+    from twin.design.analysis import seam_offset
+
+    ss, a_grid, tree, n_grid = _surface_of(scene)
     specs = layout.specs
     ov = layout.params.overlap if layout.params.overlap >= 0 else scene.tolerances.overlap
     S = len(specs)
-    a_grid = an.a
-
-    def a_of(s: int, tau: float) -> float:
-        return float(np.interp(tau, specs[s].stations, a_grid))
-
-    def seam_point(j: int, tau: float, owner: int) -> tuple[np.ndarray, float, float]:
-        """3D point of seam j (0..S) at station tau, shared by both strips beside it
-        (the span parameter is their mean, clamped to the span ends at the owner's ends)."""
-        side = [k for k in (j - 1, j) if 0 <= k < S]
-        a = float(np.mean([a_of(k, tau) for k in side]))
-        if tau <= 1e-9:
-            a = 0.0
-        elif tau >= specs[owner].length - 1e-9:
-            a = 1.0
-        b = specs[j - 1].seam_b[1] if j > 0 else specs[0].seam_b[0]
-        h = float(np.mean([np.interp(tau, specs[k].stations, specs[k].depths) for k in side]))
-        z = h * (seam_offset(specs[j - 1], True) if j > 0 else seam_offset(specs[0], False))
-        return z, a, b
+    stations = [np.asarray(sp.stations, float) for sp in specs]
+    depths = [np.asarray(sp.depths, float) for sp in specs]
+    seam_b = [specs[j - 1].seam_b[1] if j > 0 else specs[0].seam_b[0] for j in range(S + 1)]
+    seam_z = [seam_offset(specs[j - 1], True) if j > 0 else seam_offset(specs[0], False) for j in range(S + 1)]
 
     # joint stations per strip (lap centres), and each piece's mesh extent
     joints = [[p.start + p.length - ov / 2 for p in row[:-1]] for row in layout.strips]
@@ -68,9 +78,12 @@ def build_mesh_graph(layout: Layout, scene: DesignScene, outlines: dict[str, tup
             e.append((lo, hi))
         ext.append(e)
 
-    v2, v3, vp, vab = [], [], [], []
+    v2: list[tuple[float, float]] = []
+    v_tau: list[float] = []  # station of each vertex along its strip
+    v_seam: list[int] = []  # the seam (0..S) each vertex lies on
+    v_own: list[int] = []  # the strip it belongs to
+    vp: list[int] = []
     faces, face_piece, face_strip = [], [], []
-    folds: list[FoldEdge] = []
     fold_rows: list[tuple] = []
     keys, pids, metals, thick, depth, outl = [], [], [], [], [], []
     side_verts: dict[tuple[int, int], list[tuple[float, int, int]]] = {}  # (strip, side) -> (tau, v, piece)
@@ -79,6 +92,7 @@ def build_mesh_graph(layout: Layout, scene: DesignScene, outlines: dict[str, tup
 
     for s, row in enumerate(layout.strips):
         sp = specs[s]
+        nbr = [joints[s - 1] if s > 0 else [], joints[s + 1] if s + 1 < S else []]
         for k, p in enumerate(row):
             pi = len(keys)
             keys.append(p.key)
@@ -88,14 +102,11 @@ def build_mesh_graph(layout: Layout, scene: DesignScene, outlines: dict[str, tup
             depth.append(p.fold_depth)
             outl.append(tuple(outlines.get(p.piece_id, ())) if outlines else ())
             lo, hi = ext[s][k]
-            q = np.asarray(p.quad, dtype=float)  # used part: LL, LR, UR, UL over [start, start+length]
-
-            def pt2(side: int, tau: float) -> np.ndarray:
-                f = (tau - p.start) / max(p.length, 1e-12)
-                return (q[0] + f * (q[3] - q[0])) if side == 0 else (q[1] + f * (q[2] - q[1]))
+            q = p.quad  # used part: LL, LR, UR, UL over [start, start+length]
+            inv_len = 1.0 / max(p.length, 1e-12)
+            ends_2d = ((q[0], q[3]), (q[1], q[2]))
 
             fl = [(tl, tr) for tl, tr in p.fold_stations if lo + 1e-6 < tl < hi - 1e-6 and lo + 1e-6 < tr < hi - 1e-6]
-            nbr = [joints[s - 1] if s > 0 else [], joints[s + 1] if s + 1 < S else []]
             st = []
             for side in (0, 1):
                 taus = {lo, hi}
@@ -104,14 +115,18 @@ def build_mesh_graph(layout: Layout, scene: DesignScene, outlines: dict[str, tup
                 st.append(sorted(taus))
             vid: dict[tuple[int, float], int] = {}
             for side in (0, 1):
+                (x0, y0), (x1, y1) = ends_2d[side]
+                sv = side_verts.setdefault((s, side), [])
                 for tau in st[side]:
-                    vid[side, tau] = len(v2)
-                    v2.append(tuple(float(x) for x in pt2(side, tau)))
-                    z, a, b = seam_point(s + side, tau, s)
-                    v3.append(z)
+                    f = (tau - p.start) * inv_len
+                    vi = len(v2)
+                    vid[side, tau] = vi
+                    v2.append((float(x0 + f * (x1 - x0)), float(y0 + f * (y1 - y0))))
+                    v_tau.append(tau)
+                    v_seam.append(s + side)
+                    v_own.append(s)
                     vp.append(pi)
-                    vab.append((a, b))
-                    side_verts.setdefault((s, side), []).append((tau, vid[side, tau], pi))
+                    sv.append((tau, vi, pi))
             ends[s, k] = (vid[0, lo], vid[1, lo], vid[0, hi], vid[1, hi])
             cuts = [(lo, lo)] + fl + [(hi, hi)]
             f0 = len(faces)
@@ -123,34 +138,55 @@ def build_mesh_graph(layout: Layout, scene: DesignScene, outlines: dict[str, tup
                 face_piece.append(pi)
                 face_strip.append(s)
             for j, (tl, tr) in enumerate(fl):
-                tm = 0.5 * (tl + tr)
                 c_lo = 0.5 * (cuts[j][0] + cuts[j][1] + tl + tr) / 2
                 c_hi = 0.5 * (tl + tr + cuts[j + 2][0] + cuts[j + 2][1]) / 2
-                fold_rows.append((vid[0, tl], vid[1, tr], f0 + j, a_of(s, tm), 0.5 * (sp.seam_b[0] + sp.seam_b[1]),
-                                  c_hi - c_lo))
+                fold_rows.append((vid[0, tl], vid[1, tr], f0 + j, s, 0.5 * (tl + tr),
+                                  0.5 * (sp.seam_b[0] + sp.seam_b[1]), c_hi - c_lo))
 
-    # batched surface evaluation: vertices and fold curvatures
-    A = np.array([x[0] for x in vab])
-    B = np.array([x[1] for x in vab])
-    V3 = ss.points(A, B) + ss.normals(A, B) * np.asarray(v3)[:, None]
-    v3 = [tuple(float(x) for x in row) for row in V3]
+    # each vertex on its seam: span parameter and depth are the means over the strips
+    # beside the seam (clamped to the span ends at the owner strip's ends), batched per seam
+    tau = np.asarray(v_tau, float)
+    seam = np.asarray(v_seam, int)
+    own = np.asarray(v_own, int)
+    A = np.empty(len(tau))
+    B = np.empty(len(tau))
+    Z = np.empty(len(tau))
+    for j in range(S + 1):
+        m = seam == j
+        if not m.any():
+            continue
+        t = tau[m]
+        side = [k for k in (j - 1, j) if 0 <= k < S]
+        a = np.mean([np.interp(t, stations[k], a_grid) for k in side], axis=0)
+        h = np.mean([np.interp(t, stations[k], depths[k]) for k in side], axis=0)
+        a = np.where(t <= 1e-9, 0.0, a)
+        length = np.array([specs[o].length for o in own[m]])
+        a = np.where((t > 1e-9) & (t >= length - 1e-9), 1.0, a)
+        A[m], B[m], Z[m] = a, seam_b[j], h * seam_z[j]
+    V3 = ss.points(A, B) + ss.normals(A, B) * Z[:, None] if len(tau) else np.zeros((0, 3))
+
+    folds: list[FoldEdge] = []
     if fold_rows:
-        fr = np.array([(r[3], r[4]) for r in fold_rows])
-        ka = ss.curvatures(fr[:, 0], fr[:, 1])["ka"]
+        fa = np.array([np.interp(r[4], stations[r[3]], a_grid) for r in fold_rows])
+        fb = np.array([r[5] for r in fold_rows])
+        ka = ss.curvatures(fa, fb)["ka"]
         for r, k in zip(fold_rows, ka):
             folds.append(FoldEdge(v0=r[0], v1=r[1], faces=(r[2], r[2] + 1), kind="mountain" if k < 0 else "valley",
-                                  target_angle=float(abs(k) * r[5])))
+                                  target_angle=float(abs(k) * r[6])))
 
-    # orient every face counter-clockwise seen from the target surface's normal side
-    AA, BB = np.meshgrid(an.a, an.b, indexing="ij")
-    n_grid = ss.normals(AA, BB)
-    for fi, f in enumerate(faces):
-        P = V3[list(f)]
-        n = np.sum(np.cross(P - P.mean(0), np.roll(P, -1, 0) - P.mean(0)), axis=0)
-        d = np.linalg.norm(an.grid - P.mean(0), axis=-1)
-        nrm = n_grid[np.unravel_index(int(np.argmin(d)), d.shape)]
-        if float(n @ nrm) < 0:
-            faces[fi] = tuple(f[::-1])
+    # orient every face counter-clockwise seen from the target surface's normal side: the
+    # face's area vector against the normal at the nearest analysis grid point
+    if faces:
+        fidx = np.repeat(np.arange(len(faces)), [len(f) for f in faces])
+        cur = np.fromiter((v for f in faces for v in f), int, len(fidx))
+        nxt = np.fromiter((v for f in faces for v in f[1:] + f[:1]), int, len(fidx))
+        cnt = np.bincount(fidx, minlength=len(faces)).astype(float)
+        cen = np.stack([np.bincount(fidx, V3[cur, d], len(faces)) for d in range(3)], axis=1) / cnt[:, None]
+        cr = np.cross(V3[cur] - cen[fidx], V3[nxt] - cen[fidx])
+        n = np.stack([np.bincount(fidx, cr[:, d], len(faces)) for d in range(3)], axis=1)
+        _, near = tree.query(cen)
+        flip = np.einsum("ij,ij->i", n, n_grid[near]) < 0
+        faces = [tuple(f[::-1]) if fl_ else f for f, fl_ in zip(faces, flip)]
 
     nb: list[NeighbourEdge] = []
     for s, row in enumerate(layout.strips):
@@ -170,21 +206,21 @@ def build_mesh_graph(layout: Layout, scene: DesignScene, outlines: dict[str, tup
             if key in seg_r:
                 nb.append(NeighbourEdge(a=seg_r[key], b=(x[1], y[1]), kind="seam", seam=kind, overlap=float(ov)))
 
-    anchors = []
-    for vi, (a, b) in enumerate(vab):
-        u, v = ss.uv(a, b)
-        u, v = float(u), float(v)
+    anchors: set[int] = set()
+    if len(tau):
+        U, W = ss.uv(A, B)
+        U, W = np.asarray(U, float), np.asarray(W, float)
         for edge, (lo, hi) in supported.items():
-            on, along = {"u0": (u, v), "u1": (1 - u, v), "v0": (v, u), "v1": (1 - v, u)}[edge]
-            if abs(on) < 1e-9 and lo - 1e-9 <= along <= hi + 1e-9:
-                anchors.append(vi)
+            on, along = {"u0": (U, W), "u1": (1 - U, W), "v0": (W, U), "v1": (1 - W, U)}[edge]
+            hit = (np.abs(on) < 1e-9) & (along >= lo - 1e-9) & (along <= hi + 1e-9)
+            anchors.update(np.flatnonzero(hit).tolist())
 
     return MeshGraph(
         scene=scene.name, pieces=tuple(keys), piece_ids=tuple(pids), piece_metal=tuple(metals),
         piece_thickness=tuple(thick), piece_fold_depth=tuple(depth), vertices_2d=tuple(v2),
-        vertices_3d=tuple(tuple(x) for x in v3), vertex_piece=tuple(vp), faces=tuple(faces),
+        vertices_3d=tuple(map(tuple, V3.tolist())), vertex_piece=tuple(vp), faces=tuple(faces),
         face_piece=tuple(face_piece), face_strip=tuple(face_strip), fold_edges=tuple(folds),
-        neighbour_edges=tuple(nb), anchors=tuple(sorted(set(anchors))), outlines=tuple(outl),
+        neighbour_edges=tuple(nb), anchors=tuple(sorted(anchors)), outlines=tuple(outl),
     )
 
 
