@@ -1,7 +1,8 @@
 """The robot program of one piece as a :class:`twin.records.MotionPlan` (SI units).
 
-The cell (world = robot base, z up; the numbers match the twin's cell in ``twin/sim/cell.py``,
-which this module may not import — keep the two in step, see :class:`CellFrames`):
+The cell (world = robot base, z up).  Its geometry is read, like the twin's cell
+(``twin/sim/cell.py``, which this module may not import), from the one cell file
+``scenes/fabrication_cell/cell.toml`` (:func:`twin.records.cell.cell_geometry`):
 
 * tracking station base ``TRACKING``: the station frame (table corner, z up, table top z = 0)
   at (0.30, 0.60, 0) rotated -90 deg about z; pieces lie on it at a nominal pose, and the
@@ -43,6 +44,7 @@ from dataclasses import dataclass
 
 from twin.constants import GRAVITY
 from twin.fab.krl import krl_name
+from twin.records.cell import cell_geometry
 from twin.records.fab import Frame, IOEvent, MotionPlan, Move, PiecePlan, RSISegment
 from twin.stock.geometry import polygon_area
 
@@ -117,8 +119,10 @@ class CellFrames:
             gripped again.
     """
 
-    tracking: Frame = Frame(1, "TRACKING", (0.30, 0.60, 0.0), quat_axis("z", -math.pi / 2))
-    folding: Frame = Frame(2, "FOLDING", (-0.05, -0.62, 0.06), (1.0, 0.0, 0.0, 0.0))
+    tracking: Frame = Frame(1, "TRACKING", cell_geometry().relative(cell_geometry().station_position),
+                            quat_axis("z", cell_geometry().station_yaw))
+    folding: Frame = Frame(2, "FOLDING", cell_geometry().relative(cell_geometry().die_position),
+                           quat_axis("z", cell_geometry().die_yaw))
     tools: tuple[Frame, ...] = (
         Frame(1, "MARKER", (0.0457, 0.0, 0.110), quat_axis("y", -math.pi / 2)),
         Frame(2, "SUCTION", (0.0457, 0.0, -0.105), quat_axis("y", math.pi / 2)),

@@ -48,6 +48,7 @@ from __future__ import annotations
 
 import math
 
+from twin.records.cell import cell_geometry
 from twin.records.fab import RobotSpec
 
 __all__ = ["KR6_TORQUE_LIMITS_NM", "R_DIE_M", "RATED_PUSH_N", "push_capacity_from_torques", "kr6_r900_sixx",
@@ -55,8 +56,9 @@ __all__ = ["KR6_TORQUE_LIMITS_NM", "R_DIE_M", "RATED_PUSH_N", "push_capacity_fro
 
 #: Joint torque limits (N m, A1..A6) the MuJoCo model assumes (models/kuka_kr6_r900_sixx/README.md).
 KR6_TORQUE_LIMITS_NM = (400.0, 400.0, 400.0, 40.0, 40.0, 40.0)
-#: Horizontal distance of the die axis from A1 (m): the folding station of twin.fab.motion.
-R_DIE_M = math.hypot(-0.05, -0.62)
+#: Horizontal distance of the die axis from A1 (m): the folding station of the cell file
+#: (scenes/fabrication_cell/cell.toml, :func:`twin.records.cell.cell_geometry`).
+R_DIE_M = math.hypot(*cell_geometry().relative(cell_geometry().die_position)[:2])
 _X_A2 = 0.025
 #: Gravity torque on A2 (N m) of arm + end effector at the folding pose (module docstring).
 _TAU_G_A2 = {"kr6": 78.0, "kr10": 103.0}

@@ -56,10 +56,13 @@ from twin.records.vision import (
     Pose,
 )
 from twin.records.sim import FoldReport, GripReport, PieceRehearsal, Rehearsal
+from twin.records.cell import CellGeometry, cell_geometry
 from twin.records.formfind import FormFound, FormFoundPiece
 
 __all__ = [
     "Record",
+    "CellGeometry",
+    "cell_geometry",
     "read_json",
     "to_jsonable",
     "write_json_atomic",

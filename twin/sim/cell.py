@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from twin.errors import SimulationError
+from twin.records.cell import cell_geometry
 from twin.sim.die import DieParams, die_spec
 
 __all__ = [
@@ -54,14 +55,17 @@ def _quat_z(yaw: float) -> list[float]:
 
 @dataclass(frozen=True)
 class CellLayout:
-    """Where the stations stand (world frame, m / rad).  Defaults: the table in the module doc."""
+    """Where the stations stand (world frame, m / rad).  Defaults: the cell's geometry file
+    scenes/fabrication_cell/cell.toml (:func:`twin.records.cell.cell_geometry`, which fab's
+    robot programs read too), i.e. the table in the module doc."""
 
-    station_pos: tuple[float, float, float] = (0.30, 0.60, 0.0)
-    station_yaw: float = -math.pi / 2
-    die_pos: tuple[float, float, float] = (-0.05, -0.62, 0.06)
-    die_yaw: float = 0.0
+    station_pos: tuple[float, float, float] = cell_geometry().station_position
+    station_yaw: float = cell_geometry().station_yaw
+    die_pos: tuple[float, float, float] = cell_geometry().die_position
+    die_yaw: float = cell_geometry().die_yaw
     die: DieParams = field(default_factory=DieParams)
-    floor_z: float = -0.75
+    floor_z: float = cell_geometry().floor_z
+    robot_pos: tuple[float, float, float] = cell_geometry().robot_base
 
 
 def camera_from_json(path: str | Path = CAMERA_JSON) -> dict | None:
@@ -139,7 +143,7 @@ def cell_spec(layout: CellLayout | None = None, robot_xml: Path = ROBOT_XML, cam
     station = mujoco.MjSpec.from_file(str(STATION_XML))
     die = die_spec(lay.die)
 
-    frame = wb.add_frame(pos=[0, 0, 0])
+    frame = wb.add_frame(pos=list(lay.robot_pos))
     spec.attach(robot, prefix="robot/", frame=frame)
     site = spec.site("robot/attachment_site")
     spec.attach(ee, prefix="ee/", site=site)
