@@ -39,6 +39,7 @@ __all__ = ["Candidates", "Rules", "build_candidates", "rules_for", "slot_options
            "layout_cost", "check_layout", "fold_stations", "TYPE_COST", "placement"]
 
 _DEBUG = False
+_LOG15 = math.log(1.5)
 
 #: Memo of the stock-only work of :func:`group` (classification, candidate arrays), keyed by
 #: the pieces' content: the generative loop groups the same stock with thousands of
@@ -106,6 +107,12 @@ class _Search:
         self.prio = np.array([float(pr.get(cand.piece_ids[i], pr.get(cand.keys[i], 0.0))) for i in range(len(cand))])
         order = np.argsort(np.argsort(-cand.stiff, kind="stable"), kind="stable")
         self.stiff_rank = order / max(len(cand) - 1, 1)  # 0 = stiffest
+        # per-option copies of what the ranking reads (one gather per slot instead of two)
+        oc = self.opts.ci
+        self.o_type = params.w_type * cand.type_rank[oc]
+        self.o_metal, self.o_thick, self.o_stiff = cand.metal_code[oc], cand.thickness[oc], cand.stiff[oc]
+        self.o_cost, self.o_prio, self.o_jitter = cand.cost[oc], self.prio[oc], self.jitter[oc]
+        self.o_srank = self.stiff_rank[oc]
         self.target_len = float(np.median(cand.length)) if len(cand) else 1.0
         self.ref_area = float(np.median(cand.area)) if len(cand) else 1.0
         self.whole_used = np.zeros(cand.n_pieces, dtype=bool)
@@ -191,31 +198,32 @@ class _Search:
     def _score(self, s: int, t: float, mode, idx: np.ndarray, ell: np.ndarray, r0: np.ndarray,
                r1: np.ndarray) -> np.ndarray:
         p, o, c = self.params, self.opts, self.cand
-        ci = o.ci[idx]
-        w_end = o.w0[idx] + (o.w1[idx] - o.w0[idx]) * np.clip(ell / o.L[idx], 0.0, 1.0)
-        fit = (np.abs(o.w0[idx] - r0) + np.abs(w_end - r1)) / self.rules.tol_w
+        w0, L = o.w0[idx], o.L[idx]
+        w_end = w0 + (o.w1[idx] - w0) * np.clip(ell / L, 0.0, 1.0)
+        fit = (np.abs(w0 - r0) + np.abs(w_end - r1)) / self.rules.tol_w
         if mode[0] == "stagger":
-            lm = np.abs(o.L[idx] - ell) / self.rules.tol_l
+            lm = np.abs(L - ell) / self.rules.tol_l
         elif mode[0] == "last":
-            lm = (o.L[idx] - ell) / max(self.target_len, 1e-9)
+            lm = (L - ell) / max(self.target_len, 1e-9)
         else:
-            lm = np.abs(o.L[idx] - self.target_len) / max(self.target_len, 1e-9)
+            lm = np.abs(L - self.target_len) / max(self.target_len, 1e-9)
         ref = self._neighbour(s, t)
         if ref is None:
             mat = np.zeros(idx.size)
         else:
-            same = (c.metal_code[ci] == c.metal_code[ref]) & np.isclose(c.thickness[ci], c.thickness[ref])
-            similar = np.abs(np.log(c.stiff[ci] / c.stiff[ref])) < math.log(1.5)
+            th, tr = self.o_thick[idx], c.thickness[ref]
+            same = (self.o_metal[idx] == c.metal_code[ref]) & (np.abs(th - tr) <= 1e-8 + 1e-5 * abs(tr))
+            similar = np.abs(np.log(self.o_stiff[idx] / c.stiff[ref])) < _LOG15
             mat = np.where(same, 0.0, np.where(similar, 1.0, 2.0))
         # consumed (type-weighted) stock per covered area: what the objective counts
         covered = ell * 0.5 * (r0 + r1)
-        eff = c.cost[ci] / np.maximum(covered, 1e-9)
-        score = (p.w_type * c.type_rank[ci] + p.w_material * mat + p.w_fit * fit + p.w_length * lm
-                 + p.w_area * eff + self.prio[ci] + self.jitter[ci])
+        eff = self.o_cost[idx] / np.maximum(covered, 1e-9)
+        score = (self.o_type[idx] + p.w_material * mat + p.w_fit * fit + p.w_length * lm
+                 + p.w_area * eff + self.o_prio[idx] + self.o_jitter[idx])
         if self.rules.stiff_at_support:
             x = t / self.specs[s].length
             want = x if self.rules.cantilever else 1.0 - abs(2 * x - 1)
-            score = score + p.w_support * np.abs(self.stiff_rank[ci] - want)
+            score = score + p.w_support * np.abs(self.o_srank[idx] - want)
         return score
 
     def _neighbour(self, s: int, t: float) -> int | None:

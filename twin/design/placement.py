@@ -34,6 +34,7 @@ too): consumed stock area weighted by type, ``sum area_i (1 + TYPE_COST[type_i])
 from __future__ import annotations
 
 import math
+from bisect import bisect_right
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -245,6 +246,7 @@ class _Options:
         right = np.where((rot ^ mir) == 0, cand.sr[ci], cand.sl[ci])
         fr = np.round(cand.depth_f[ci], 9)
         self.groups = np.unique(fr)
+        self.base = np.arange(len(self.groups)) * 10.0
         g = np.searchsorted(self.groups, fr)
         order = np.lexsort((w0, g))
         self.key = (g * 10.0 + w0)[order]
@@ -263,14 +265,34 @@ def _req(spec_arr: tuple[np.ndarray, np.ndarray, np.ndarray], t, f) -> np.ndarra
     return np.sqrt(np.interp(t, st, half2) + (np.interp(t, st, h) * f) ** 2)
 
 
-def _spec_arrays(spec: StripSpec) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+class _SpecArrays(tuple):
+    """``(stations, half2, rise)`` arrays, plus the same as lists for scalar look-ups."""
+
+    lists: tuple[list, list, list]
+
+    def at(self, t: float) -> tuple[float, float]:
+        """``(half2, rise)`` at one station ``t``: ``np.interp``'s arithmetic, without its
+        per-call overhead (the search asks this at every node)."""
+        st, h2, hh = self.lists
+        if t <= st[0]:
+            return h2[0], hh[0]
+        if t >= st[-1]:
+            return h2[-1], hh[-1]
+        j = bisect_right(st, t) - 1
+        dx = st[j + 1] - st[j]
+        return ((h2[j + 1] - h2[j]) / dx * (t - st[j]) + h2[j], (hh[j + 1] - hh[j]) / dx * (t - st[j]) + hh[j])
+
+
+def _spec_arrays(spec: StripSpec) -> _SpecArrays:
     """``(stations, half2, rise)``: the squared across-surface width and the rise over the
     strip (its lane's share ``depth / lanes`` of the corrugation depth) per station, so that
     a piece of depth factor ``f`` needs ``sqrt(half2 + (rise f)^2)`` (:func:`_req`)."""
     st = np.asarray(spec.stations)
     w = np.asarray(spec.widths)
     h = np.asarray(spec.depths) / max(getattr(spec, "lanes", 1), 1)
-    return st, np.maximum(w * w - h * h, 0.0), h
+    out = _SpecArrays((st, np.maximum(w * w - h * h, 0.0), h))
+    out.lists = tuple(a.tolist() for a in out)
+    return out
 
 
 def slot_options(opts: _Options, spec: StripSpec, sarr, t: float, mode: str, target: float,
@@ -289,20 +311,22 @@ def _slot_options(opts: _Options, spec: StripSpec, sarr, t: float, mode: str, ta
                   rules: Rules, avail: np.ndarray):
     """:func:`slot_options` plus the required widths at both placed ends of each option."""
     st, half2, hh = sarr
-    h2_0 = float(np.interp(t, st, half2))
-    h_0 = float(np.interp(t, st, hh))
-    empty = np.zeros(0, dtype=int), np.zeros(0), np.zeros(0), np.zeros(0)
+    h2_0, h_0 = sarr.at(t) if isinstance(sarr, _SpecArrays) else (float(np.interp(t, st, half2)),
+                                                                  float(np.interp(t, st, hh)))
+    empty = _EMPTY
     if INDEXED:
         rg = np.sqrt(h2_0 + (h_0 * opts.groups) ** 2)
-        base = np.arange(len(opts.groups)) * 10.0
-        i0 = np.searchsorted(opts.key, base + rg - rules.tol_w, side="left")
-        i1 = np.searchsorted(opts.key, base + rg + rules.width_trim, side="right")
+        i0 = np.searchsorted(opts.key, opts.base + rg - rules.tol_w, side="left")
+        i1 = np.searchsorted(opts.key, opts.base + rg + rules.width_trim, side="right")
         keep = i1 > i0
         if not keep.any():
             return empty
-        lens, starts = (i1 - i0)[keep], i0[keep]
-        offs = np.cumsum(lens) - lens
-        idx = np.arange(int(lens.sum())) + np.repeat(starts - offs, lens)
+        if keep.size == 1:
+            idx = np.arange(int(i0[0]), int(i1[0]))
+        else:
+            lens, starts = (i1 - i0)[keep], i0[keep]
+            offs = np.cumsum(lens) - lens
+            idx = np.arange(int(lens.sum())) + np.repeat(starts - offs, lens)
     else:
         idx = np.arange(len(opts.w0))
     idx = idx[avail[opts.ci[idx]]]
@@ -330,13 +354,16 @@ def _slot_options(opts: _Options, spec: StripSpec, sarr, t: float, mode: str, ta
     idx, f, L, ell, r0 = idx[ok], f[ok], L[ok], ell[ok], r0[ok]
     if idx.size == 0:
         return empty
-    frac = np.clip(ell / L, 0.0, 1.0)
+    frac = np.minimum(np.maximum(ell / L, 0.0), 1.0)
     w_end = opts.w0[idx] + (opts.w1[idx] - opts.w0[idx]) * frac
     te = t + ell
     r1 = np.sqrt(np.interp(te, st, half2) + (np.interp(te, st, hh) * f) ** 2)
     d = w_end - r1
     ok = (d >= -rules.tol_w) & (d <= rules.width_trim)
     return idx[ok], ell[ok], r0[ok], r1[ok]
+
+
+_EMPTY = (np.zeros(0, dtype=int), np.zeros(0), np.zeros(0), np.zeros(0))
 
 
 def fold_stations(joints_left: Sequence[float], joints_right: Sequence[float], t0: float, t1: float,
