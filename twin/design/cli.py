@@ -24,7 +24,7 @@ import importlib
 import json
 from pathlib import Path
 
-__all__ = ["register", "load_pieces", "plot_layout", "run_layout"]
+__all__ = ["register", "load_pieces", "DesignInputs", "plot_layout", "mesh3d_figure", "plot_mesh3d", "run_layout"]
 
 METAL_COLOURS = {"galvanized_steel": "#9aa5ad", "stainless_steel": "#d6dbe0", "aluminium": "#c3d4e8",
                  "copper": "#c87533"}
@@ -59,6 +59,57 @@ def load_pieces(spec: str, seed: int = 0, base: Path | None = None):
         return pieces, (cls if all(c is not None for c in cls) else None)
     raise ConfigError(f"--stock {spec!r}: not a stock file (.json/.csv), a database or a preset; "
                       f"valid presets are {', '.join(n for n in synth.PRESETS if n != 'random-N')}, random-N")
+
+
+class DesignInputs:
+    """A scene and its stock, loaded once: everything a grouping + mesh graph run on it needs.
+
+    The one place the chain scene → stock → grouping → mesh graph is written
+    (``twin design layout``, the generative loop's evaluator, the selection's refinement
+    and ``twin evaluate`` all go through it).  Classifying the stock costs about 0.2 s
+    (canopy-243): it happens once, on first use, not per grouping.
+
+    Attributes:
+        scene_path: the scene TOML; scene: the :class:`DesignScene`.
+        spec: the stock as given (file, inventory or preset; default the scene's).
+        pieces: the stock pieces; by_id: id → piece; outlines: id → outline (m).
+    Raises:
+        ConfigError: the scene names no stock and none is given; the stock spec is unknown.
+    """
+
+    def __init__(self, scene_path: str | Path, stock: str | None = None, seed: int = 0):
+        from twin.design.scene import load_scene
+        from twin.errors import ConfigError
+
+        self.scene_path = str(scene_path)
+        self.scene = load_scene(scene_path)
+        self.spec = stock or self.scene.stock
+        if not self.spec:
+            raise ConfigError(f"{scene_path}: the scene names no stock; give --stock FILE_OR_DB_OR_PRESET")
+        self.pieces, self._cls = load_pieces(self.spec, seed, Path(scene_path).parent)
+        self.by_id = {p.id: p for p in self.pieces}
+        self.outlines = {p.id: p.outline for p in self.pieces}
+
+    @property
+    def classifications(self):
+        """The stock's classifications (the inventory's stored ones, else computed once)."""
+        if self._cls is None:
+            from twin.stock.classify import classify_many
+
+            self._cls = classify_many(list(self.pieces))
+        return self._cls
+
+    def layout(self, params):
+        """Grouping search and mesh graph for ``params``: ``(Layout, MeshGraph)``.
+
+        Raises:
+            DesignInfeasible: the stock cannot fill the surface with these parameters.
+        """
+        from twin.design.grouping import group
+        from twin.design.meshgraph import build_mesh_graph
+
+        layout = group(self.scene, self.pieces, self.classifications, params)
+        return layout, build_mesh_graph(layout, self.scene, self.outlines)
 
 
 def plot_layout(layout, graph, path: Path, title: str = "") -> Path:
@@ -125,8 +176,14 @@ def plot_layout(layout, graph, path: Path, title: str = "") -> Path:
     return path
 
 
-def plot_mesh3d(vertices, faces, face_metal, path: Path, title: str = "") -> Path:
-    """A 3D view (PNG) of a mesh: faces coloured by metal, edges drawn."""
+def mesh3d_figure(vertices, faces, facecolors, title: str = "", colorbar=None, figsize=(8, 6), linewidth=0.3):
+    """A 3D view of a mesh (matplotlib figure): equal axes, the one camera every picture uses.
+
+    Args:
+        vertices: (V, 3) m; faces: polygons (vertex indices).
+        facecolors: one colour per face (any matplotlib colour, e.g. RGBA rows).
+        colorbar: ``(ScalarMappable, label)`` to draw a colour bar, or None.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -135,12 +192,10 @@ def plot_mesh3d(vertices, faces, face_metal, path: Path, title: str = "") -> Pat
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
     V = np.asarray(vertices, dtype=float)
-    polys = [V[list(f)] for f in faces]
-    fig = plt.figure(figsize=(8, 6), dpi=100)
+    fig = plt.figure(figsize=figsize, dpi=100)
     ax = fig.add_subplot(111, projection="3d")
-    pc = Poly3DCollection(polys, facecolors=[METAL_COLOURS.get(m, "#dddddd") for m in face_metal],
-                          edgecolors="k", linewidths=0.3, alpha=0.95)
-    ax.add_collection3d(pc)
+    ax.add_collection3d(Poly3DCollection([V[list(f)] for f in faces], facecolors=list(facecolors),
+                                         edgecolors="k", linewidths=linewidth, alpha=0.95))
     lo, hi = V.min(0), V.max(0)
     c, r = 0.5 * (lo + hi), 0.5 * float(np.max(hi - lo))
     ax.set_xlim(c[0] - r, c[0] + r)
@@ -150,7 +205,17 @@ def plot_mesh3d(vertices, faces, face_metal, path: Path, title: str = "") -> Pat
     ax.set_xlabel("x, m")
     ax.set_ylabel("y, m")
     ax.set_zlabel("z, m")
+    if colorbar is not None:
+        fig.colorbar(colorbar[0], ax=ax, shrink=0.6, label=colorbar[1])
     ax.set_title(title, fontsize=9)
+    return fig
+
+
+def plot_mesh3d(vertices, faces, face_metal, path: Path, title: str = "") -> Path:
+    """A 3D view (PNG) of a mesh: faces coloured by metal, edges drawn."""
+    import matplotlib.pyplot as plt
+
+    fig = mesh3d_figure(vertices, faces, [METAL_COLOURS.get(m, "#dddddd") for m in face_metal], title)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp.png")
@@ -165,21 +230,12 @@ def run_layout(scene_path: str | Path, out: str | Path, stock: str | None = None
     """Lay out ``scene_path`` into ``out``; returns a JSON-able summary (see the module docstring)."""
     from dataclasses import replace
 
-    from twin.design.grouping import group
-    from twin.design.meshgraph import build_mesh_graph, mesh_summary
-    from twin.design.scene import load_scene
+    from twin.design.meshgraph import mesh_summary
     from twin.records import GroupingParams, write_json_atomic
 
-    scene = load_scene(scene_path)
-    params = replace(params or GroupingParams(), seed=seed)
-    spec = stock or scene.stock
-    if not spec:
-        from twin.errors import ConfigError
-
-        raise ConfigError(f"{scene_path}: the scene names no stock; give --stock FILE_OR_DB_OR_PRESET")
-    pieces, cls = load_pieces(spec, seed, Path(scene_path).parent)
-    layout = group(scene, pieces, cls, params)
-    graph = build_mesh_graph(layout, scene, {p.id: p.outline for p in pieces})
+    inp = DesignInputs(scene_path, stock, seed)
+    scene, pieces, spec = inp.scene, inp.pieces, inp.spec
+    layout, graph = inp.layout(replace(params or GroupingParams(), seed=seed))
     out = Path(out)
     summary = {"scene": scene.name, "stock": spec, "pieces_in_stock": len(pieces), "placed": len(layout.placed()),
                "unused": len(layout.unused), "cost_m2": round(layout.cost, 4), "strips": len(layout.specs),

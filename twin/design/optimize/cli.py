@@ -205,10 +205,9 @@ def _cmd_select(args) -> int:
 
 
 def _cmd_evaluate(args) -> int:
+    from twin.design.cli import DesignInputs
     from twin.design.evaluate import evaluate
     from twin.design.optimize.evaluator import supports_of
-    from twin.design.cli import load_pieces
-    from twin.design.scene import load_scene
     from twin.errors import EvaluationError
     from twin.records import read_json, write_json_atomic
     from twin.records.design import Layout, MeshGraph
@@ -222,16 +221,14 @@ def _cmd_evaluate(args) -> int:
     layout = Layout.from_dict(read_json(d / "layout.json"))
     graph = MeshGraph.from_dict(read_json(d / "meshgraph.json"))
     ff = FormFound.from_dict(read_json(d / "formfound.json"))
-    scene = load_scene(args.scene)
     seed = args.seed
     if seed is None:  # the seed the candidate was made with (it also seeds a stock preset)
         seed = int(read_json(d / "params.json").get("seed", 0)) if (d / "params.json").exists() else 0
-    pieces, _ = load_pieces(args.stock or scene.stock, seed, Path(args.scene).parent)
-    stock = {p.id: p for p in pieces}
-    missing_p = sorted({p.piece_id for p in ff.pieces} - set(stock))
+    inp = DesignInputs(args.scene, args.stock, seed)
+    missing_p = sorted({p.piece_id for p in ff.pieces} - set(inp.by_id))
     if missing_p:
-        raise EvaluationError(f"{d}: pieces {missing_p[:5]} are not in the stock {args.stock or scene.stock!r}")
-    ev = evaluate(scene, stock, layout, ff, supports=tuple(ff.supports) or supports_of(graph, scene))
+        raise EvaluationError(f"{d}: pieces {missing_p[:5]} are not in the stock {inp.spec!r}")
+    ev = evaluate(inp.scene, inp.by_id, layout, ff, supports=tuple(ff.supports) or supports_of(graph, inp.scene))
     write_json_atomic(d / "structure.json", ev)
     print(json.dumps({"structure": str(d / "structure.json"), **ev["objectives"], "feasible": ev["feasible"]}))
     return 0

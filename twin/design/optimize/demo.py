@@ -35,9 +35,9 @@ def run(ctx) -> None:
         a = run_loop(ev, out, RunConfig(pop=pop, gen=gen, seed=ctx.seed), workers=2)
         a.set_meta("evaluator", {"scene_path": ev.scene_path, "stock": ev.stock, "seed": ev.seed,
                                  "formfind_seconds": ev.formfind_seconds})
-        report = write_report(out, a)
+        front = pareto(a)  # ranked once: the report and the selection use the same list
+        report = write_report(out, a, ranked=front)
         par = json.loads((out / "pareto.json").read_text())
-        front = pareto(a)
         res[name] = {"evaluated": par["evaluated"], "feasible": par["feasible"], "front": len(par["solutions"]),
                      "report": str(report), "best": par["solutions"][0] if par["solutions"] else None}
         ctx.log(f"optimise {name}: {par['evaluated']} evaluated, {par['feasible']} feasible, "

@@ -345,15 +345,17 @@ def _seed_population(archive: Archive, evaluator: Evaluator, cfg: RunConfig) -> 
 
 
 def pareto(archive: Archive, objectives: tuple[str, ...] | list[str] | None = None,
-           preferences: Preferences | None = None, all_ranks: bool = False) -> list[Candidate]:
+           preferences: Preferences | None = None, all_ranks: bool = False,
+           candidates: list[Candidate] | None = None) -> list[Candidate]:
     """Feasible candidates ranked: non-dominated fronts, then (within a front) preference
     distance when preferences are given, else crowding distance (most spread first).
     With a region of interest, candidates inside it rank before all others.
 
     Returns only the first front (of the region of interest, if any) unless ``all_ranks``.
+    ``candidates``: the archive's rows if the caller has read them already.
     """
     objectives = list(objectives or archive.get_meta("objectives"))
-    feas = [c for c in archive.candidates() if c.feasible]
+    feas = [c for c in (archive.candidates() if candidates is None else candidates) if c.feasible]
     roi = preferences.roi if preferences is not None else {}
 
     def inside(c: Candidate) -> bool:

@@ -20,9 +20,29 @@ from twin.design.genome import N_GENES, decode
 from twin.design.optimize.archive import Candidate
 from twin.records import write_json_atomic
 
-__all__ = ["DesignEvaluator", "supports_of", "run_candidate", "refine_solution"]
+__all__ = ["DesignEvaluator", "supports_of", "inputs_for", "run_candidate", "refine_solution", "write_json_fast"]
 
+#: per process: (scene path, stock, seed) → (DesignInputs, deflection limit)
 _CACHE: dict[tuple, tuple] = {}
+
+
+def write_json_fast(path: Path, data) -> Path:
+    """Compact JSON via a temporary file and rename, with the C encoder: about 3× faster
+    than :func:`twin.records.write_json_atomic` on a record's ``to_dict()`` (which is
+    already JSON types).  Anything that is not JSON-clean (NaN, numpy integers) goes the
+    careful way."""
+    import json
+
+    try:
+        text = json.dumps(data, separators=(",", ":"), allow_nan=False)
+    except (TypeError, ValueError):
+        return write_json_atomic(path, data, indent=None)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(text + "\n")
+    tmp.replace(path)
+    return path
 
 
 def supports_of(graph, scene) -> list[int]:
@@ -33,15 +53,32 @@ def supports_of(graph, scene) -> list[int]:
     return sorted(set(np.asarray(model.anchors).tolist()) | set(model.slides))
 
 
-def run_candidate(scene, pieces, classifications, params, formfind_seconds: float = 5.0):
-    """Grouping, mesh graph and form-finding of one parameter set: ``(layout, graph, ff, supports)``."""
-    from twin.design.formfind.bridge import form_find_graph
-    from twin.design.grouping import group
-    from twin.design.meshgraph import build_mesh_graph
+def inputs_for(scene_path: str, stock: str | None = None, seed: int = 0):
+    """``(DesignInputs, deflection limit m)``, built once per process: scene, stock and its
+    classification, and the per-surface tables (mesh graph grid, form-finding's tabulated
+    closest point) warmed, so no candidate pays for them."""
+    key = (str(scene_path), stock, seed)
+    hit = _CACHE.get(key)
+    if hit is None:
+        from twin.design.cli import DesignInputs
+        from twin.design.formfind.bridge import surface_query
+        from twin.design.meshgraph import _surface_of
 
-    layout = group(scene, pieces, classifications, params)
-    graph = build_mesh_graph(layout, scene, {p.id: p.outline for p in pieces})
-    ff, _ = form_find_graph(graph, scene, mode="fast", max_iter=600, max_seconds=formfind_seconds)
+        inp = DesignInputs(scene_path, stock, seed)
+        inp.classifications  # noqa: B018 - classify now, once
+        _surface_of(inp.scene)
+        surface_query(inp.scene)
+        hit = _CACHE[key] = (inp, deflection_limit(inp.scene))
+    return hit
+
+
+def run_candidate(inputs, params, formfind_seconds: float = 5.0):
+    """Grouping, mesh graph and form-finding (fast mode) of one parameter set on
+    ``inputs`` (a :class:`~twin.design.cli.DesignInputs`): ``(layout, graph, ff, supports)``."""
+    from twin.design.formfind.bridge import form_find_graph
+
+    layout, graph = inputs.layout(params)
+    ff, _ = form_find_graph(graph, inputs.scene, mode="fast", max_iter=600, max_seconds=formfind_seconds)
     supports = list(ff.supports) or list(ff.anchors)
     return layout, graph, ff, supports
 
@@ -54,7 +91,9 @@ class DesignEvaluator:
         scene_path: scene TOML; stock: stock file, inventory or preset (default: the scene's).
         seed: run seed (grouping tie-breaks).
         formfind_seconds: form-finding budget per candidate.
-        write_files: write each candidate's layout/formfound/structure files.
+        write_files: write each candidate's layout/meshgraph/formfound/structure/params
+            JSON (compact); pictures and ``formfound.obj`` are written for the reported
+            solutions only (:func:`twin.design.optimize.report.write_report`).
     """
 
     scene_path: str
@@ -68,32 +107,22 @@ class DesignEvaluator:
     xu: np.ndarray = field(default_factory=lambda: np.ones(N_GENES))
 
     def context(self):
-        key = (self.scene_path, self.stock, self.seed)
-        if key not in _CACHE:
-            from twin.design.cli import load_pieces
-            from twin.design.scene import load_scene
-
-            scene = load_scene(self.scene_path)
-            pieces, cls = load_pieces(self.stock or scene.stock, self.seed, Path(self.scene_path).parent)
-            _CACHE[key] = (scene, pieces, cls, {p.id: p for p in pieces}, deflection_limit(scene))
-        return _CACHE[key]
+        """``(DesignInputs, deflection limit)`` of this process (built on first use)."""
+        return inputs_for(self.scene_path, self.stock, self.seed)
 
     def __call__(self, x: np.ndarray, workdir: Path) -> Candidate:
-        scene, pieces, cls, stock, limit = self.context()
-        params = decode(x, pieces, seed=self.seed)
+        inp, limit = self.context()
+        params = decode(x, inp.pieces, seed=self.seed)
         t0 = time.perf_counter()
-        layout, graph, ff, supports = run_candidate(scene, pieces, cls, params, self.formfind_seconds)
-        ev = evaluate(scene, stock, layout, ff, limit=limit, supports=supports)
+        layout, graph, ff, supports = run_candidate(inp, params, self.formfind_seconds)
+        ev = evaluate(inp.scene, inp.by_id, layout, ff, limit=limit, supports=supports)
         t2 = time.perf_counter()
         files = {}
         if self.write_files:
             wd = Path(workdir)
-            write_json_atomic(wd / "layout.json", layout.to_dict())
-            write_json_atomic(wd / "meshgraph.json", graph.to_dict())
-            write_json_atomic(wd / "formfound.json", ff.to_dict())
-            write_json_atomic(wd / "structure.json", ev)
-            write_json_atomic(wd / "params.json", params.to_dict())
-            files = {k: str(wd / f"{k}.json") for k in ("layout", "meshgraph", "formfound", "structure", "params")}
+            for name, data in (("layout", layout.to_dict()), ("meshgraph", graph.to_dict()),
+                               ("formfound", ff.to_dict()), ("structure", ev), ("params", params.to_dict())):
+                files[name] = str(write_json_fast(wd / f"{name}.json", data))
         return Candidate(genome=[float(v) for v in x], objectives=ev["objectives"], constraints=ev["constraints"],
                          feasible=bool(ev["feasible"]), files=files,
                          reason="" if ev["feasible"] else "constraints: " + ", ".join(
@@ -106,22 +135,19 @@ def refine_solution(sol_dir: Path, scene_path: str, stock: str | None = None, se
     """The refinement step after selection: form-find a chosen candidate again in the
     settled mode (the loop used the fast one) and re-evaluate it, rewriting its
     ``formfound.json``/``.obj`` and ``structure.json``.  Returns the new evaluation."""
-    from twin.design.cli import load_pieces
+    from twin.design.cli import DesignInputs
     from twin.design.formfind.bridge import form_find_graph
-    from twin.design.scene import load_scene
+    from twin.errors import TwinError
     from twin.records import read_json
     from twin.records.design import Layout, MeshGraph
 
     sol_dir = Path(sol_dir)
-    scene = load_scene(scene_path)
-    pieces, _ = load_pieces(stock or scene.stock, seed, Path(scene_path).parent)
+    inp = DesignInputs(scene_path, stock, seed)
     layout = Layout.from_dict(read_json(sol_dir / "layout.json"))
     graph = MeshGraph.from_dict(read_json(sol_dir / "meshgraph.json"))
-    from twin.errors import TwinError
-
     try:
-        ff, _ = form_find_graph(graph, scene, mode="settled", max_seconds=max_seconds)
-        ev = evaluate(scene, {p.id: p for p in pieces}, layout, ff, supports=list(ff.supports) or list(ff.anchors))
+        ff, _ = form_find_graph(graph, inp.scene, mode="settled", max_seconds=max_seconds)
+        ev = evaluate(inp.scene, inp.by_id, layout, ff, supports=list(ff.supports) or list(ff.anchors))
     except TwinError as exc:  # keep the loop's (fast) form, and say why
         ev = read_json(sol_dir / "structure.json")
         ev["refined"] = {"mode": "fast", "reason": f"settled form-finding failed: {exc}"}

@@ -23,15 +23,22 @@ def solution_id(c: Candidate) -> str:
     return f"c{c.id:04d}"
 
 
-def write_pareto(run: Path, archive: Archive, preferences: Preferences | None = None) -> dict:
-    """``pareto.json``: ``{"objectives", "constraints", "solutions": [{id, objectives, constraints, feasible, dir}]}``, ranked."""
+def write_pareto(run: Path, archive: Archive, preferences: Preferences | None = None,
+                 ranked: list[Candidate] | None = None, candidates: list[Candidate] | None = None) -> dict:
+    """``pareto.json``: ``{"objectives", "constraints", "evaluated", "feasible", "solutions":
+    [{id, rank, objectives, constraints, feasible, dir, genome}]}``, ranked.
+
+    ``ranked``: the front as :func:`~twin.design.optimize.driver.pareto` ranked it (ranked
+    here when not given); ``candidates``: the archive's rows if already read."""
     objectives = archive.get_meta("objectives")
-    ranked = pareto(archive, objectives, preferences=preferences)
+    cands = archive.candidates() if candidates is None else candidates
+    if ranked is None:
+        ranked = pareto(archive, objectives, preferences=preferences, candidates=cands)
     out = {
         "objectives": objectives,
         "constraints": archive.get_meta("constraints"),
-        "evaluated": len(archive),
-        "feasible": sum(c.feasible for c in archive.candidates()),
+        "evaluated": len(cands),
+        "feasible": sum(c.feasible for c in cands),
         "solutions": [
             {"id": solution_id(c), "rank": i + 1, "objectives": c.objectives, "constraints": c.constraints,
              "feasible": c.feasible, "dir": str(Path(c.files["formfound"]).parent) if c.files.get("formfound") else None,
@@ -49,27 +56,16 @@ def deflection_figure(formfound: dict, structure: dict, title: str = ""):
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
-    V = np.asarray(formfound["vertices"], float)
+    from twin.design.cli import mesh3d_figure
+
     d = np.asarray(structure["structure"]["vertex_deflection_m"], float) * 1e3
     faces = formfound["faces"]
     val = np.array([d[list(f)].mean() for f in faces])
     cmap = plt.get_cmap("viridis")
     norm = matplotlib.colors.Normalize(vmin=0, vmax=max(val.max(), 1e-9))
-    fig = plt.figure(figsize=(6, 4.5))
-    ax = fig.add_subplot(111, projection="3d")
-    ax.add_collection3d(Poly3DCollection([V[list(f)] for f in faces], facecolors=cmap(norm(val)),
-                                         edgecolors="k", linewidths=0.2))
-    lo, hi = V.min(0), V.max(0)
-    c, r = 0.5 * (lo + hi), 0.5 * float(np.max(hi - lo))
-    ax.set_xlim(c[0] - r, c[0] + r)
-    ax.set_ylim(c[1] - r, c[1] + r)
-    ax.set_zlim(c[2] - r, c[2] + r)
-    ax.view_init(elev=28, azim=-60)
-    fig.colorbar(matplotlib.cm.ScalarMappable(norm=norm, cmap=cmap), ax=ax, shrink=0.6, label="deflection, mm")
-    ax.set_title(title, fontsize=9)
-    return fig
+    return mesh3d_figure(formfound["vertices"], faces, cmap(norm(val)), title, figsize=(6, 4.5), linewidth=0.2,
+                         colorbar=(matplotlib.cm.ScalarMappable(norm=norm, cmap=cmap), "deflection, mm"))
 
 
 def _layout_figure(sol_dir: Path):
@@ -84,15 +80,26 @@ def _layout_figure(sol_dir: Path):
     return path
 
 
-def write_report(run: Path, archive: Archive, top: int = 5, preferences: Preferences | None = None) -> Path:
-    """Write ``RUN/pareto.json`` and ``RUN/report.html`` (figures embedded)."""
+def _mesh_file(sol_dir: Path) -> None:
+    """``formfound.obj`` of a reported solution (the loop writes JSON only per candidate)."""
+    from twin.records.formfind import FormFound
+
+    if not (sol_dir / "formfound.obj").exists():
+        FormFound.from_dict(json.loads((sol_dir / "formfound.json").read_text())).write_obj(sol_dir / "formfound.obj")
+
+
+def write_report(run: Path, archive: Archive, top: int = 5, preferences: Preferences | None = None,
+                 ranked: list[Candidate] | None = None) -> Path:
+    """Write ``RUN/pareto.json`` and ``RUN/report.html`` (figures embedded), and for the
+    ``top`` solutions their pictures (``layout.png``) and ``formfound.obj``.  ``ranked``:
+    the front already ranked by :func:`~twin.design.optimize.driver.pareto` (else ranked here)."""
     from twin.report.html import figure_uri, page, png_data_uri, table, write_page
     from twin.report.pareto import parallel_coordinates_figure, pareto_figure
 
     run = Path(run)
-    par = write_pareto(run, archive, preferences)
-    names = par["objectives"]
     cands = archive.candidates()
+    par = write_pareto(run, archive, preferences, ranked=ranked, candidates=cands)
+    names = par["objectives"]
     finite = [c for c in cands if all(np.isfinite(c.objectives[k]) for k in names)]
     sections = []
     summary = [["evaluated", par["evaluated"]], ["feasible", par["feasible"]], ["on the front", len(par["solutions"])]]
@@ -125,6 +132,7 @@ def write_report(run: Path, archive: Archive, top: int = 5, preferences: Prefere
             ff = json.loads((d / "formfound.json").read_text())
             st = json.loads((d / "structure.json").read_text())
             lay = _layout_figure(d)
+            _mesh_file(d)
         except (OSError, ValueError, KeyError):
             continue
         numbers = table(["", ""], [[k, v] for k, v in s["objectives"].items()]
