@@ -196,21 +196,66 @@ def _add_prism(spec, body, name: str, poly_local: np.ndarray, thickness: float, 
 #: the body's mass and inertia are the face's own.
 _MIN_PART_AREA = 1e-7
 _MIN_PART_WIDTH = 5e-5
+#: Two convex pieces merge when their union's convex hull exceeds it by less than this mean
+#: width (m) along the hull's perimeter (a vertex a tenth of a millimetre off a straight
+#: edge, common in fab's flat patterns, would otherwise keep a sliver apart); the hull is
+#: then the collision piece.
+_HULL_TOL = 1e-4
+
+
+def _fatness(P) -> float:
+    """Smallest width / longest extent of a convex polygon, ~ 2·area / diameter² (0: a sliver)."""
+    c = np.asarray(P.exterior.coords)[:-1]
+    diam = max(np.linalg.norm(c[i] - c[j]) for i in range(len(c)) for j in range(i + 1, len(c)))
+    return 2 * P.area / diam ** 2 if diam > 0 else 0.0
 
 
 def _convex_parts(P):
-    from shapely.ops import triangulate
+    """Convex pieces covering the concave polygon ``P``: its constrained Delaunay triangles,
+    merged greedily (thinnest first) while the union stays convex (Hertel–Mehlhorn style).
 
-    parts = []
-    for tri in triangulate(P):
-        if not P.contains(tri.representative_point()) or tri.area < _MIN_PART_AREA:
+    The merging matters for contact, not only for speed: a concave face's triangulation has
+    long slivers (6 × 218 mm on fab's canopy pieces), and MuJoCo's convex collision of the
+    punch's capsule against such a 0.5 mm thin sliver prism returned a 6 mm deep contact with
+    a sideways normal (377 N in one step): the piece was shoved 10 mm across the die and the
+    fold pressed off its line (twin/sim/fold.py).  Merged pieces are as fat as the outline
+    allows.
+    """
+    import shapely
+    from shapely.geometry import Polygon
+
+    parts = [Polygon(np.asarray(t.exterior.coords)) for t in shapely.constrained_delaunay_triangles(P).geoms
+             if t.area > 0]
+
+    def convex(U) -> bool:  # convex up to _HULL_TOL: the hull stands in for the union
+        return U.geom_type == "Polygon" and U.convex_hull.area - U.area <= _HULL_TOL * U.convex_hull.length
+
+    merged = True
+    while merged and len(parts) > 1:
+        merged = False
+        for i in sorted(range(len(parts)), key=lambda i: _fatness(parts[i])):
+            best, best_f = None, -1.0
+            for j in range(len(parts)):
+                if j == i or parts[i].intersection(parts[j]).length < 1e-9:
+                    continue
+                U = parts[i].union(parts[j]).simplify(1e-9)
+                if convex(U) and _fatness(U) > best_f:
+                    best, best_f = j, _fatness(U)
+            if best is not None:
+                U = parts[i].union(parts[best]).simplify(1e-9).convex_hull
+                parts = [p for k, p in enumerate(parts) if k not in (i, best)] + [U]
+                merged = True
+                break
+    out = []
+    for part in parts:
+        if part.area < _MIN_PART_AREA:
             continue
-        c = np.asarray(tri.exterior.coords)[:3]
-        longest = max(np.linalg.norm(c[i] - c[(i + 1) % 3]) for i in range(3))
-        if 2 * tri.area / longest < _MIN_PART_WIDTH:  # the triangle's smallest altitude
+        c = np.asarray(part.exterior.coords)[:-1]
+        diam = max(np.linalg.norm(c[i] - c[j]) for i in range(len(c)) for j in range(i + 1, len(c)))
+        if 2 * part.area / diam < _MIN_PART_WIDTH:  # about the piece's smallest width
             continue
-        parts.append(tri)
-    return parts
+        out.append(part)
+    return out
 
 
 def strip_spec(material: Material, thickness: float, length: float, flange: float, hinge: HingeParams,
