@@ -123,8 +123,10 @@ def test_anchors_hold_exactly(solver):
 def test_projective_and_dr_agree():
     m = corrugated_strips(Sphere(3.0), n_strips=3, n_stations=4, b_range=(-0.08, 0.08), a_range=(0.3, 0.6),
                           noise=0.003, seed=4)
-    a = form_find(m, solver="projective", move_tol=3e-7, max_iter=3000)
-    b = form_find(m, solver="dr", move_tol=3e-7, max_iter=20000)
+    # tight enough that both stop within 0.1 % of the minimum (3e-7 left either 0.7-1.5 %
+    # above it, by how far along the flat soft modes each had crept)
+    a = form_find(m, solver="projective", move_tol=3e-8, max_iter=3000)
+    b = form_find(m, solver="dr", move_tol=3e-8, max_iter=20000)
     assert a.converged and b.converged
     # the same equilibrium: energies within 0.1 %, points within 2 mm (the landscape is
     # flat along the soft goals, so equal energy pins positions only loosely)

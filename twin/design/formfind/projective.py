@@ -115,22 +115,37 @@ class ProjectiveSolver:
     """
 
     METHODS = ("lbfgs", "anderson", "plain")
+    #: the hard goals (sheet does not stretch, stays flat, inside its stock, on its support)
+    HARD = ("isometry", "planarity", "edge_match", "slide", "inside", "flap_inside")
 
     def __init__(self, system: GoalSystem, method: str = "lbfgs", memory: int = 8, eps: float = 1e-6,
-                 anderson: int | None = None) -> None:
+                 anderson: int | None = None, h0_scale: float = 0.3) -> None:
         self.sys = system
         if anderson is not None:  # backwards-compatible spelling
             method, memory = ("anderson", anderson) if anderson > 0 else ("plain", 0)
         if method not in self.METHODS:
             raise ValueError(f"method {method!r} is not one of {self.METHODS}")
+        if not 0.0 < h0_scale <= 1.0:
+            raise ValueError(f"h0_scale {h0_scale!r} must be in (0, 1]")
         self.method = method
         self.memory = int(memory)
         self.anderson = self.memory if method == "anderson" else 0
         self.eps_rel = float(eps)
+        self.h0_scale = float(h0_scale) if method == "lbfgs" else 1.0
         self.factorisations = 0
         self._factorise()
 
     def _factorise(self) -> None:
+        """Factorise the metric: ``K_FF + eps I`` (local-global), or for L-BFGS its initial
+        Hessian ``H0``, ``K_FF`` with the :attr:`HARD` goals' weights times ``h0_scale``.
+
+        Why softer: ``K`` holds every goal stiff in all directions of its operator, but a
+        hard goal's energy is stiff only across its constraint set (a planar face may
+        tilt, an isometric face may rotate, freely); along the set, where the soft goals
+        (target, fold angles, fairness) move the shell, ``K`` overstates the curvature by
+        ~w_hard / w_soft and every quasi-Newton step starts too short.  Measured on the
+        canopy: 0.3 cuts the iterations to the residual thresholds by ~40 % at the same
+        residuals; 0.1 overshoots across the sets (more line-search halvings)."""
         K = self.sys.K_FF
         nF = K.shape[0]
         d = self.sys.diag[self.sys.free]
@@ -138,6 +153,8 @@ class ProjectiveSolver:
         if nF == 0:
             self._lu = None
             return
+        if self.h0_scale != 1.0:
+            K = self.sys.scaled_K_FF({name: self.h0_scale for name in self.HARD})
         M = (K + self.eps * sp.identity(nF, format="csc")).tocsc()
         self._lu = spla.splu(M, permc_spec="COLAMD")
         self.factorisations += 1
@@ -167,7 +184,8 @@ class ProjectiveSolver:
         return out
 
     def _apply_Kinv(self, r: np.ndarray) -> np.ndarray:
-        """``(K_FF + eps I)^-1 r`` for ``r`` of shape (F, 3), with the cached factorisation."""
+        """``(H0 + eps I)^-1 r`` for ``r`` of shape (F, 3), with the cached factorisation
+        (``H0 = K_FF`` unless ``h0_scale`` < 1, see :meth:`_factorise`)."""
         return self._lu.solve(np.ascontiguousarray(r))
 
     def solve(self, P0: np.ndarray, stop: StopRule | None = None) -> SolveResult:
@@ -181,8 +199,9 @@ class ProjectiveSolver:
 
         The energy ``E(P) = sum w ||A S P - p(P)||^2`` has the gradient ``2 (K P - G p(P))``
         (the gradient of a squared distance to a set is twice the offset to its projection),
-        so a step of length one along ``-K^-1 grad / 2`` *is* the local-global step; the
-        two-loop recursion adds curvature learned from the last ``memory`` steps, which is
+        so a step of length one along ``-K^-1 grad / 2`` *is* the local-global step (with
+        ``h0_scale`` < 1 the start metric is softer on the hard goals, see
+        :meth:`_factorise`); the two-loop recursion adds curvature learned from the last ``memory`` steps, which is
         what the plain iteration lacks in its slow, soft modes (Liu, Bouaziz & Kavan 2017,
         "Quasi-Newton methods for real-time simulation of hyperelastic materials", ACM TOG
         36(3)).  A backtracking Armijo line search keeps every step descending.

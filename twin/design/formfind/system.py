@@ -91,6 +91,22 @@ class GoalSystem:
         F, C = self.free, self.fixed
         self.K_FF = K[F][:, F].tocsc()
         self.K_FC = K[F][:, C] if len(C) else None
+        self._assembled = (rows, cols, vals)
+
+    def scaled_K_FF(self, scale: dict[str, float]) -> sp.csc_matrix:
+        """``K_FF`` with the groups named in ``scale`` weighted by that factor, (F, F) CSC.
+
+        The projective solver's quasi-Newton metric (:class:`~.projective.ProjectiveSolver`,
+        ``h0_scale``); the energy, gradient and ``K`` itself stay as assembled."""
+        rows, cols, vals = self._assembled
+        if not rows:
+            return self.K_FF
+        vals = [v * float(scale.get(g.name, 1.0)) for g, v in zip(self.groups, vals)]
+        K = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                          shape=(self.n, self.n)).tocsr()
+        K.sum_duplicates()
+        F = self.free
+        return K[F][:, F].tocsc()
 
     # ------------------------------------------------------------------ evaluation
     def project(self, P: np.ndarray) -> np.ndarray:
