@@ -30,3 +30,18 @@ def test_cpsat_and_heuristic_agree_on_infeasibility():
     res = solve_exact(specs, cand, rules, params, time_limit=30)
     assert not heur.ok
     assert res.status == "INFEASIBLE" and res.search is None
+
+
+def test_heuristic_finds_the_layout_cpsat_finds_on_the_former_miss():
+    """12 pieces, 2 strips x 0.6 m of the arch, seed 0: the ranked search (beam, back-jump
+    limits) found no layout where CP-SAT proves one optimal; the complete backtracking
+    pass (``GroupingParams.complete``) must find a valid one within 5 % of the optimum."""
+    specs, cand, rules, params = small_instance(12, 2, 0, length=0.6)
+    heur = search(specs, cand, rules, replace(params, restarts=8))
+    assert heur.ok
+    L = Layout("x", tuple(tuple(r) for r in _placed_records(heur)), tuple(specs))
+    assert check_layout(L, rules, cand) == []
+    res = solve_exact(specs, cand, rules, params, time_limit=60, hint=heur)
+    assert res.status == "OPTIMAL"
+    assert heur.cost >= res.cost - 1e-6
+    assert (heur.cost - res.cost) / res.cost <= 0.05

@@ -125,6 +125,7 @@ class _Search:
         self.nodes = 0
         self.backtracks = 0
         self.fail: tuple[int, float] | None = None
+        self.beam = params.beam
 
     # -- usage -----------------------------------------------------------------------------
     def avail(self) -> np.ndarray:
@@ -181,10 +182,16 @@ class _Search:
         else:
             deltas = (self.delta[s],)
         parts = []
+        first = None
         for d in deltas:
             mode = self.slot_mode(s, t, d)
-            if mode is None or (d == 1 and mode[0] == "last" and len(deltas) == 2 and parts):
+            # offset 1 adds nothing when both offsets make this the strip's last slot (the
+            # same options twice); a last slot under offset 1 beside a staggered one under
+            # offset 0 is a real alternative (a one-piece strip), as in the CP-SAT model
+            if mode is None or (d == 1 and mode[0] == "last" and first == "last"):
                 continue
+            if d == 0:
+                first = mode[0]
             idx, ell, r0, r1 = _slot_options(self.opts, self.specs[s], self.sarr[s], t, mode[0], mode[1],
                                              self.rules, self.avail())
             if idx.size:
@@ -192,7 +199,7 @@ class _Search:
         if not parts:
             return np.zeros(0, dtype=int), np.zeros(0), np.zeros(0, dtype=int)
         idx, ell, dl, score = (np.concatenate(x) for x in zip(*parts))
-        order = np.argsort(score, kind="stable")[: self.params.beam]
+        order = np.argsort(score, kind="stable")[: self.beam]
         return idx[order], ell[order], dl[order]
 
     def _score(self, s: int, t: float, mode, idx: np.ndarray, ell: np.ndarray, r0: np.ndarray,
@@ -237,11 +244,19 @@ class _Search:
         rem = self.specs[s].length - t + self.rest_len[s + 1]
         return rem * self.min_cpl
 
-    def run(self, s_begin: int = 0, s_end: int | None = None, max_retries: int = 4) -> bool:
+    def run(self, s_begin: int = 0, s_end: int | None = None, max_retries: int = 4, complete: bool = False,
+            budget: int | None = None) -> bool:
         """Depth-first search with backtracking over strips ``[s_begin, s_end)``.
 
         Strips before ``s_begin`` stay as placed.  Returns True when every strip of the
         range is filled (they hold the layout found), False otherwise (they are empty).
+
+        The plain search is incomplete on purpose (it fails fast, so that the caller can
+        try lanes or branching): each slot tries its best ``params.beam`` options, a strip
+        that fails jumps back at most ``max_retries`` times and gets a node budget of its
+        own.  ``complete=True`` lifts these three limits: the backtracking then tries every
+        option that fits every slot (the same rules as the CP-SAT model) within
+        ``params.max_nodes`` (or ``budget``) — exhaustive on small instances.
 
         With ``params.improve`` the search goes on after the first full layout as branch and
         bound (cost so far + remaining length x cheapest cost per length >= best: prune) for
@@ -257,11 +272,12 @@ class _Search:
         self.min_cpl = float(np.min(c.cost[o.ci] / o.L)) if len(o.ci) else 0.0
         self.best: list[list[_Placed]] | None = None
         self.best_cost = math.inf
-        budget = self.params.max_nodes
+        budget = self.params.max_nodes if budget is None else int(budget)
         stack: list[tuple] = []
         s, t, J = s_begin, 0.0, 0.0
         if len(self.delta) < len(self.specs) + 1:
             self.delta = np.zeros(len(self.specs) + 1, dtype=int)
+        self.beam = len(self.opts.ci) if complete else self.params.beam
         idx, ell, dl = self.ranked(s, t)
         # restart r starts from the r-th ranked first piece (a discrepancy at the root)
         i = self.params.restart % max(idx.size, 1) if s_begin == 0 else 0
@@ -269,6 +285,10 @@ class _Search:
         kmax = np.zeros(S + 1, dtype=int)
         nodes_in = np.zeros(S + 1, dtype=int)
         strip_budget = max(150, self.params.max_nodes // max(16 * len(self.specs), 1))
+        self.beam = self.params.beam
+        if complete:
+            strip_budget = max_retries = budget
+            self.beam = len(self.opts.ci)
         while True:
             self.nodes += 1
             if self.nodes - n0 > budget:
@@ -472,6 +492,13 @@ def search(specs: list[StripSpec], cand: Candidates, rules: Rules, params: Group
         se.cost = se.best_cost if se.ok else math.inf  # type: ignore[attr-defined]
         if best is None or se.cost < best.cost:  # type: ignore[attr-defined]
             best = se
+    if not best.ok and params.complete:  # type: ignore[attr-defined]
+        se = _Search(specs, cand, rules, params)
+        se.ok = se.run(complete=True)  # type: ignore[attr-defined]
+        se.cost = se.best_cost if se.ok else math.inf  # type: ignore[attr-defined]
+        se.completed = True  # type: ignore[attr-defined]
+        if se.ok:  # type: ignore[attr-defined]
+            best = se
     return best
 
 
@@ -487,6 +514,12 @@ def _deficit(specs, cand: Candidates, rules: Rules, fail) -> str:
             parts.append(f"strip {s} cannot be filled from station {t:.2f} m (needs width {w:.3f} ± {rules.tol_w:.3f} m "
                          f"for 1 mm steel; stock end widths span {cand.w0.min():.3f}–{max(cand.w0.max(), cand.w1.max()):.3f} m)")
     return "; ".join(parts)
+
+
+def _range_of(specs: list[StripSpec], c: int) -> tuple[int, int]:
+    """``[begin, end)``: the strips that corrugation ``c`` (before branching) became."""
+    ks = [k for k, sp in enumerate(specs) if sp.parent == c]
+    return min(ks), max(ks) + 1
 
 
 def _widths_available(se: _Search, begin: int, end: int, need: int = 2) -> bool:
@@ -560,27 +593,47 @@ def _group_once(scene: DesignScene, pieces: Sequence[Piece], classifications: Se
     attempts = 0
     for c in range(n):
         failed: set[int] = set()
+        done = False
         for ci, (branching[c], lanes[c]) in enumerate(configs):
             # k branches of m lanes each give the same strips, widths and rises as k' x m'
             # with k m = k' m' (the (2, 1) flank quarters are the (1, 2) lanes): a product
-            # that failed fails again (the last config, the largest product, is always new)
-            if branching[c] * lanes[c] in failed and ci < len(configs) - 1:
+            # that failed fails again
+            if branching[c] * lanes[c] in failed:
                 continue
             attempts += 1
             specs = strips_for(scene, an, branching, rules.tol_l, lanes)
-            begin = min(k for k, sp in enumerate(specs) if sp.parent == c)
-            end = max(k for k, sp in enumerate(specs) if sp.parent == c) + 1
+            begin, end = _range_of(specs, c)
             se.set_specs(specs, begin)
             if _widths_available(se, begin, end) and se.run(begin, end):
+                done = True
                 break
             failed.add(branching[c] * lanes[c])
             if _DEBUG:
                 print("attempt", attempts, "fail", se.fail, "branching", branching, "lanes", lanes, "nodes", se.nodes)
-            if ci == len(configs) - 1:
-                raise DesignInfeasible(
-                    f"scene {scene.name}: corrugation {c} cannot be filled even branched {branching[c]}x with "
-                    f"{lanes[c]} lanes per flank ({attempts} attempts, {se.nodes} nodes): "
-                    + _deficit(specs, cand, rules, se.fail))
+        if not done and params.complete:
+            # the ranked search is incomplete (it fails fast); before giving up, complete
+            # backtracking on each configuration that passes the width screen, in the same
+            # order, sharing one node budget
+            left = params.max_nodes
+            for branching[c], lanes[c] in configs:
+                if left <= 0:
+                    break
+                specs = strips_for(scene, an, branching, rules.tol_l, lanes)
+                begin, end = _range_of(specs, c)
+                se.set_specs(specs, begin)
+                if not _widths_available(se, begin, end, need=1):
+                    continue
+                attempts += 1
+                n0 = se.nodes
+                if se.run(begin, end, complete=True, budget=left):
+                    done = True
+                    break
+                left -= se.nodes - n0
+        if not done:
+            raise DesignInfeasible(
+                f"scene {scene.name}: corrugation {c} cannot be filled even branched {branching[c]}x with "
+                f"{lanes[c]} lanes per flank ({attempts} attempts, {se.nodes} nodes): "
+                + _deficit(specs, cand, rules, se.fail))
     nodes, backtracks = se.nodes, se.backtracks
     strips = _placed_records(se)
     used_pieces = set()

@@ -200,6 +200,9 @@ class GroupingParams(Record):
         restart: which restart this is (set by the search; 0: the plain ranking).
         width_trim: a piece may be wider than required by this much and be cut down (m);
             narrower only by the width tolerance.
+        complete: when the ranked search (beam, back-jump and per-strip limits) finds no
+            layout, search once more with complete backtracking (every fitting option at
+            every slot) within ``max_nodes`` before reporting the strips infeasible.
     """
 
     SCHEMA = "twin.grouping_params/1"
@@ -231,6 +234,7 @@ class GroupingParams(Record):
     restarts: int = 1
     restart: int = 0
     width_trim: float = 0.08
+    complete: bool = True
 
 
 @dataclass(frozen=True)
