@@ -14,8 +14,9 @@ form of ShapeOp / Projective Dynamics (Bouaziz et al. 2012, 2014): the global ma
 :meth:`GoalGroup.project` works on all members at once (numpy batched linear algebra), so
 the local step is one vectorised call per goal type.
 
-The 2D goals act on *pattern points*: the flat pattern of a piece lives in the piece's own
-frame as points with ``z = 0``; every 2D projection keeps ``z = 0``.
+The 2D goals (:mod:`.goals2d`, also importable from here) act on *pattern points*: the flat
+pattern of a piece lives in the piece's own frame as points with ``z = 0``; every 2D
+projection keeps ``z = 0``.
 
 Goal types (the paper's Kangaroo2 goals, see ../shared/paper.txt, "Form-finding"):
 
@@ -414,201 +415,13 @@ class Straightness(GoalGroup):
 
 
 # --------------------------------------------------------------------------- 2D goals
+_GOALS_2D = ("Regions", "InsideRegion", "Usage", "FlapInside", "EdgeMatch", "LineRatio")
 
 
-class Regions:
-    """Allowed regions of pattern points, one simple polygon per piece, vectorised queries.
+def __getattr__(name: str):
+    """The 2D goals live in :mod:`.goals2d`; they are reachable from here too."""
+    if name in _GOALS_2D:
+        from twin.design.formfind import goals2d
 
-    ``polygons``: list of ``(n_i, 2)`` arrays (m, piece frame, any orientation).  Stored
-    padded to ``(R, E, 2)`` edge start/end arrays; padding edges are zero-length at the last
-    vertex (no crossings, a duplicate closest point).
-    """
-
-    def __init__(self, polygons: list[np.ndarray]) -> None:
-        E = max(len(p) for p in polygons)
-        R = len(polygons)
-        a = np.zeros((R, E, 2))
-        b = np.zeros((R, E, 2))
-        for r, poly in enumerate(polygons):
-            poly = np.asarray(poly, dtype=float)
-            n = len(poly)
-            a[r, :n] = poly
-            b[r, :n] = np.roll(poly, -1, axis=0)
-            a[r, n:] = poly[-1]
-            b[r, n:] = poly[-1]
-        self.a, self.b = a, b
-        self.polygons = [np.asarray(p, dtype=float) for p in polygons]
-
-    def _edges(self, region: np.ndarray) -> tuple:
-        """Edge data gathered for ``region`` (n,): ``ax, ay, by, slope`` (n, E) each, kept
-        for the last few region arrays (the goals ask with the same one every iteration)."""
-        cache = self.__dict__.setdefault("_edge_cache", {})
-        hit = cache.get(id(region))
-        if hit is not None and hit[0] is region:
-            return hit[1]
-        a, b = self.a[region], self.b[region]
-        dy = b[..., 1] - a[..., 1]
-        with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
-            slope = (b[..., 0] - a[..., 0]) / np.where(dy == 0.0, 1.0, dy)
-        out = (a[..., 0], a[..., 1], b[..., 1], slope)
-        if len(cache) >= 8:
-            cache.clear()
-        cache[id(region)] = (region, out)
-        return out
-
-    def contains(self, q: np.ndarray, region: np.ndarray) -> np.ndarray:
-        """Even-odd test of points ``q`` (n, 2) in regions ``region`` (n,) → bool (n,)."""
-        ax, ay, by, slope = self._edges(region)
-        y = q[:, None, 1]
-        x = q[:, None, 0]
-        cond = (ay > y) != (by > y)
-        with np.errstate(over="ignore", invalid="ignore"):
-            xint = ax + (y - ay) * slope
-        return (np.count_nonzero(cond & (x < xint), axis=1) % 2) == 1
-
-    def closest_boundary(self, q: np.ndarray, region: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Closest boundary points (n, 2) and distances (n,) of points ``q`` (n, 2).
-
-        The last answer is kept: the inside and usage goals ask for the same points."""
-        memo = getattr(self, "_memo", None)
-        if memo is not None and memo[0].shape == q.shape and memo[1] is region and np.array_equal(memo[0], q):
-            return memo[2], memo[3]
-        a, b = self.a[region], self.b[region]
-        ab = b - a
-        L2 = np.sum(ab * ab, axis=2)
-        qa = q[:, None, :] - a
-        t = np.clip(np.sum(qa * ab, axis=2) / np.where(L2 > 0, L2, 1.0), 0.0, 1.0)
-        dv = qa - t[..., None] * ab
-        d2 = np.sum(dv * dv, axis=2)
-        k = np.argmin(d2, axis=1)
-        n = np.arange(len(q))
-        c = a[n, k] + t[n, k][:, None] * ab[n, k]
-        out = (c, np.sqrt(d2[n, k]))
-        self._memo = (q.copy(), region, out[0], out[1])
-        return out
-
-
-@dataclass
-class InsideRegion(GoalGroup):
-    """Pattern point stays inside ``regions`` polygon ``region[m]`` (inequality, z kept 0)."""
-
-    regions: Regions = None  # type: ignore[assignment]
-    region: np.ndarray = None  # type: ignore[assignment]
-
-    def default_operator(self, k: int) -> np.ndarray:
-        return np.eye(k)
-
-    def project(self, P: np.ndarray) -> np.ndarray:
-        q = P[self.idx[:, 0], :2]
-        inside = self.regions.contains(q, self.region)
-        out = np.zeros((self.size, 1, 3))
-        out[:, 0, :2] = q
-        if not inside.all():
-            o = ~inside
-            out[o, 0, :2], _ = self.regions.closest_boundary(q[o], self.region[o])
-        return out
-
-
-@dataclass
-class Usage(Closeness):
-    """Pattern point stays where the layout put it on the stock: maximal object usage.
-
-    The grouping search sizes every piece to the largest usable part of its sheet (its
-    inscribed quad as placed); this goal holds each pattern point there (``target``,
-    (g, 3), z = 0), so a piece only shrinks where the 3D form or the stock limit makes it.
-    (A pull toward the outline boundary instead would let pieces creep along their
-    outlines — a near-null mode that stalls any iterative solver.)
-    """
-
-
-@dataclass
-class FlapInside(GoalGroup):
-    """The overlap flap on pattern edge ``(a, b)`` stays inside the stock outline.
-
-    The flap is the chamfered trapezoid ``a, b, b + d s n - c t, a + d s n + c t`` (``t`` the
-    unit edge direction, ``n`` its left normal, ``s`` = +1/-1 the flap's side, ``d`` the
-    overlap width, ``c = min(d, 0.45 |ab|)`` the chamfer): the joint-overlap offset.  When a
-    flap corner leaves the region, the edge end next to it is shifted by the same amount.
-    """
-
-    regions: Regions = None  # type: ignore[assignment]
-    region: np.ndarray = None  # type: ignore[assignment]
-    width: np.ndarray = None  # type: ignore[assignment]
-    side: np.ndarray = None  # type: ignore[assignment]
-
-    def default_operator(self, k: int) -> np.ndarray:
-        return np.eye(k)
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        self.width = np.broadcast_to(np.asarray(self.width, dtype=float), (self.size,)).copy()
-        self.side = np.broadcast_to(np.asarray(self.side, dtype=float), (self.size,)).copy()
-
-    def corners(self, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The flap's two outer corners (near ``a``, near ``b``), each (g, 2)."""
-        t = b - a
-        L = np.maximum(np.linalg.norm(t, axis=1), 1e-300)
-        t = t / L[:, None]
-        n = np.stack([-t[:, 1], t[:, 0]], axis=1) * self.side[:, None]
-        c = np.minimum(self.width, 0.45 * L)[:, None]
-        d = self.width[:, None]
-        return a + d * n + c * t, b + d * n - c * t
-
-    def project(self, P: np.ndarray) -> np.ndarray:
-        a, b = P[self.idx[:, 0], :2], P[self.idx[:, 1], :2]
-        out = np.zeros((self.size, 2, 3))
-        for col, f in enumerate(self.corners(a, b)):
-            inside = self.regions.contains(f, self.region)
-            out[:, col, :2] = a if col == 0 else b
-            if not inside.all():
-                o = ~inside
-                c, _ = self.regions.closest_boundary(f[o], self.region[o])
-                out[o, col, :2] += c - f[o]
-        return out
-
-
-@dataclass
-class EdgeMatch(GoalGroup):
-    """Pattern edges ``(a0, a1)`` and ``(b0, b1)`` of two neighbours have equal length."""
-
-    def default_operator(self, k: int) -> np.ndarray:
-        A = np.zeros((4, 4))
-        A[:2, :2] = centring(2)
-        A[2:, 2:] = centring(2)
-        return A
-
-    def project(self, P: np.ndarray) -> np.ndarray:
-        D = self.apply(P)  # (g, 4, 3): ±half edge vectors
-        la = 2.0 * np.linalg.norm(D[:, 0], axis=1)
-        lb = 2.0 * np.linalg.norm(D[:, 2], axis=1)
-        L = 0.5 * (la + lb)
-        out = D.copy()
-        out[:, :2] *= (L / np.maximum(la, 1e-300))[:, None, None]
-        out[:, 2:] *= (L / np.maximum(lb, 1e-300))[:, None, None]
-        return out
-
-
-@dataclass
-class LineRatio(GoalGroup):
-    """Point ``m`` lies on segment ``a → b`` at length ratio ``ratio``: ``m = (1-r) a + r b``.
-
-    Linear (``A = [-(1-r), 1, -r]`` per member, projection 0): it keeps a fold end on its
-    outline edge where the grouping set it (the staggering mid-point).
-    """
-
-    ratio: np.ndarray = None  # type: ignore[assignment]
-
-    def __post_init__(self) -> None:
-        r = np.atleast_1d(np.asarray(self.ratio, dtype=float))
-        g = np.atleast_2d(np.asarray(self.idx)).shape[0]
-        r = np.broadcast_to(r, (g,))
-        A = np.zeros((g, 1, 3))
-        A[:, 0, 0] = -(1.0 - r)
-        A[:, 0, 1] = 1.0
-        A[:, 0, 2] = -r
-        self.A = A
-        self.ratio = r.copy()
-        super().__post_init__()
-
-    def project(self, P: np.ndarray) -> np.ndarray:
-        return np.zeros((self.size, 1, 3))
+        return getattr(goals2d, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
