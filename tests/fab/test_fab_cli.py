@@ -23,8 +23,12 @@ def test_bend_json(capsys):
     tool = make_tooling(die_v=0.008)
     assert out["loaded_angle_deg"] - out["springback_deg"] == pytest.approx(90.0, abs=1e-6)
     assert out["stroke_m"] == pytest.approx(stroke_for_angle(math.radians(out["loaded_angle_deg"]), ss, 0.001, tool))
-    assert out["force_N"] == pytest.approx(bending_force(ss, 0.001, 0.2, 0.008))
-    assert out["force_N"] == pytest.approx(2 * 8395.625)
+    # 200 mm is longer than the 120 mm punch blade: two presses of 100 mm, the force per press
+    assert [s["contact_m"] for s in out["strokes"]] == pytest.approx([0.1, 0.1])
+    assert out["force_N"] == pytest.approx(bending_force(ss, 0.001, 0.1, 0.008))
+    assert out["force_N"] == pytest.approx(8395.625)
+    assert out["fold_force_N"] == pytest.approx(bending_force(ss, 0.001, 0.2, 0.008))
+    assert "> robot capacity" in out["manual_reason"]
     assert out["robot_ok"] is False
     assert out["inside_radius_m"] == pytest.approx(0.0016)
 

@@ -38,21 +38,29 @@ def test_force_falls_with_v_radius_grows():
 
 
 def test_narrowest_pushable_die_is_chosen():
-    cap = kr6_r900_sixx().push_capacity_N  # 539 N: U20's 684 N is too much, U40's 342 N is not
-    f = plan_fold(AL, 0.0005, math.radians(20), LINE, flange_lengths=(0.1, 0.1), dies=DIE_SET)
-    assert f.die.name == "U40" and f.die_choice == "robot" and f.robot_ok
-    assert f.force_N == pytest.approx(342.0) and f.force_N < cap
+    # 0.2 m is longer than the 120 mm punch blade: two presses of 0.1 m from the ends, each
+    # 1.2 * 228e6 * 0.1 * 0.25e-6 / V: U20 342 N, U40 171 N, U60 114 N, U80 85.5 N
+    f0 = plan_fold(AL, 0.0005, math.radians(20), LINE, flange_lengths=(0.1, 0.1), dies=DIE_SET)
+    assert f0.die.name == "U20" and f0.robot_ok and f0.force_N == pytest.approx(342.0)  # < 539 N
+    assert [v for s in f0.strokes for v in (s.s0_m, s.s1_m, s.contact_m)] == pytest.approx([0, 0.1, 0.1, 0.1, 0.2, 0.1])
+    weak = kr6_r900_sixx(300.0)  # U20's 342 N is too much, U40's 171 N is not
+    f = plan_fold(AL, 0.0005, math.radians(20), LINE, robot=weak, flange_lengths=(0.1, 0.1), dies=DIE_SET)
+    assert f.die.name == "U40" and f.die_choice == "robot" and f.robot_ok and not f.manual_reason
+    assert f.force_N == pytest.approx(171.0)
     assert f.inside_radius_m == pytest.approx(0.14 * 0.04)
-    # a weaker robot (157 N) needs U80's 171 N? no: -> none pushable -> the widest that fits, manual
-    f2 = plan_fold(AL, 0.0005, math.radians(20), LINE, robot=kr6_r900_sixx(157.0), flange_lengths=(0.1, 0.1),
+    # a robot of 80 N pushes none (U80 85.5 N) -> the widest that fits, manual, with the reason
+    f2 = plan_fold(AL, 0.0005, math.radians(20), LINE, robot=kr6_r900_sixx(80.0), flange_lengths=(0.1, 0.1),
                    dies=DIE_SET)
     assert f2.die.name == "U80" and f2.die_choice.startswith("manual") and not f2.robot_ok
+    assert f2.manual_reason.startswith("86 N on the hardest of 2 presses (100 mm under the 120 mm blade) on U80 > "
+                                       "robot capacity 80 N")
     # short flanges rule out the wide dies: 25 mm flanges fit U20/U40 (>= V/2 / cos a) but not U60
     assert min_flange_length(math.radians(21), die_named("U60")) > 0.025 > min_flange_length(math.radians(21),
                                                                                              die_named("U40"))
-    f3 = plan_fold(AL, 0.0005, math.radians(20), LINE, robot=kr6_r900_sixx(157.0), flange_lengths=(0.025, 0.1),
+    f3 = plan_fold(AL, 0.0005, math.radians(20), LINE, robot=kr6_r900_sixx(80.0), flange_lengths=(0.025, 0.1),
                    dies=DIE_SET)
     assert f3.die.name == "U40" and not f3.robot_ok
+    assert "U60: flange 25.0 mm < 30.6 mm needed" in f3.manual_reason and "U80: flange" in f3.manual_reason
 
 
 def test_flanges_too_short_for_every_die_fold_by_hand():
@@ -71,8 +79,8 @@ def test_flanges_too_short_for_every_die_fold_by_hand():
 
 def test_given_die_is_used_alone():
     d = die_named("U20")
-    f = plan_fold(AL, 0.0005, math.radians(20), LINE, tooling=d)
-    assert f.die == d and f.die_choice == "given" and not f.robot_ok  # 684 N > 539 N
+    f = plan_fold(AL, 0.0005, math.radians(20), LINE, tooling=d, robot=kr6_r900_sixx(300.0))
+    assert f.die == d and f.die_choice == "given" and not f.robot_ok  # 342 N per press > 300 N
     assert plan_fold(AL, 0.0005, math.radians(20), LINE).die == d  # the default: U20 alone
 
 
@@ -91,12 +99,14 @@ def test_die_in_krl_and_cut_list(tmp_path):
     from twin.fab.piece import plan_piece
     from twin.records import FabPlan
 
-    # 0.3 m folds in 0.5 mm aluminium: 616 N on U20 > 539 N, 308 N on U40 -> robot on U40;
-    # a 0.12 m fold stays on U20 (410 N)
+    # a robot of 350 N; 0.5 mm aluminium.  A 0.3 m fold: three presses, the middle one under the
+    # whole 120 mm blade: 410 N on U20 > 350 N, 205 N on U40 -> robot on U40; a 0.1 m fold in one
+    # press stays on U20 (342 N)
+    weak = kr6_r900_sixx(350.0)
     cut = ((0.0, 0.0), (0.3, 0.0), (0.3, 0.3), (0.0, 0.3))
     p = plan_piece("D1", "aluminium", 0.0005, cut,
                    [(((0.1, 0.0), (0.1, 0.3)), "valley", math.radians(10)),
-                    (((0.2, 0.18), (0.3, 0.18)), "valley", math.radians(20))])
+                    (((0.2, 0.18), (0.3, 0.18)), "valley", math.radians(20))], robot=weak)
     # fold order groups by die, narrowest first: the U20 fold, then the U40 one
     assert [f.die.name for f in p.folds] == ["U20", "U40"] and all(f.robot_ok for f in p.folds)
     mp = motion_plan_for_piece(p, AL.density)
@@ -112,10 +122,19 @@ def test_die_in_krl_and_cut_list(tmp_path):
     assert sum(1 for e in io if e == ("out", IO["lamp_out"], True)) >= 2
     # the stroke on each die is the plan's
     strokes = [m for m in mp.moves if m.comment.startswith("stroke")]
-    assert [m.comment.split(" on die ")[1].split()[0] for m in strokes] == ["U20", "U40"]
-    assert [round(float(m.comment.split()[1]) * 1e-3, 6) for m in strokes] == [round(f.stroke_m, 6) for f in p.folds]
+    assert [len(f.strokes) for f in p.folds] == [1, 3]
+    assert [m.comment.split(" on die ")[1].split()[0] for m in strokes] == ["U20", "U40", "U40", "U40"]
+    assert [round(float(m.comment.split()[1]) * 1e-3, 6) for m in strokes] == \
+        [round(f.stroke_m, 6) for f in p.folds for _ in f.strokes]
+    # the three presses of the long fold (0.3 m in three 0.1 m stretches): the middle blade centred
+    # on the die's middle, the end ones hanging 20 mm past the fold's ends: centres at
+    # +-(0.15 - 0.1 + 0.06) = +-0.11 m along the die axis (the flat-pattern correction shortens
+    # the line by a few micrometres)
+    xs = sorted(m.position[0] for m in strokes[1:])
+    assert xs == pytest.approx([-0.11, 0.0, 0.11], abs=1e-4)
     # a piece whose first fold needs another die gets it mounted before the first grip
-    q = plan_piece("D2", "aluminium", 0.0005, cut, [(((0.1, 0.0), (0.1, 0.3)), "valley", math.radians(10))])
+    q = plan_piece("D2", "aluminium", 0.0005, cut, [(((0.1, 0.0), (0.1, 0.3)), "valley", math.radians(10))],
+                   robot=weak)
     mq = motion_plan_for_piece(q, AL.density)
     names = [e.name for e in mq.io_events]
     assert "operator: mount die U40" in names

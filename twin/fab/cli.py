@@ -95,6 +95,10 @@ def _cmd_bend(args: argparse.Namespace) -> int:
         "inside_radius_m": fold.inside_radius_m,
         "force_N": fold.force_N,
         "robot_ok": fold.robot_ok,
+        "fold_force_N": fold.force_N if not fold.strokes else
+        sum(st.force_N * (st.s1_m - st.s0_m) / st.contact_m for st in fold.strokes if st.contact_m > 0),
+        "strokes": [st.to_dict() for st in fold.strokes],
+        "manual_reason": fold.manual_reason,
         "target_angle_deg": args.angle_deg,
         "springback_source": fold.springback_source,
         "robot_capacity_N": robot.push_capacity_N,
@@ -115,7 +119,9 @@ def _cmd_bend(args: argparse.Namespace) -> int:
         print(f"  loaded angle    {out['loaded_angle_deg']:.2f} deg")
         print(f"  spring-back     {out['springback_deg']:.2f} deg ({fold.springback_source})")
         print(f"  inside radius   {fold.inside_radius_m * 1e3:.2f} mm")
-        print(f"  force           {fold.force_N:.0f} N -> {verdict}")
+        print(f"  force           {fold.force_N:.0f} N on the hardest of {len(fold.strokes)} press(es) -> {verdict}")
+        if fold.manual_reason:
+            print(f"  manual because  {fold.manual_reason}")
     return 0
 
 

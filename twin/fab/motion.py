@@ -31,7 +31,8 @@ cut and drill by hand, put the piece back, confirm -> grip (camera-corrected) ->
 robot fold, in the plan's order: place the piece with the fold line on the die axis (valley
 folds top face up, mountain folds bottom face up: where the direction changes the piece goes
 back to the station and the operator turns it over), release, press the compensated stroke
-with the punch, re-grip -> leave the piece on the die -> home.  Manual
+with the punch (one press per :class:`twin.records.Stroke` of the fold, the blade moved
+along the die axis between them), re-grip -> leave the piece on the die -> home.  Manual
 folds are skipped (the plan marks them).  Assumptions, for the rehearsal in the twin to
 check: the gripped face stays level while carried and contains the current fold's flange;
 after turning over, the piece lies on the station at its nominal place.
@@ -334,16 +335,26 @@ def motion_plan_for_piece(piece: PiecePlan, density: float, cell: CellFrames = D
             event("vacuum", IO["vacuum_out"], False, dwell=0.2)
             add("lin", "SUCTION", fold_base, (gd[0], gd[1], t + cell.clearance), q, comment="clear")
             qp = tool_down(-math.pi / 2)  # punch: TCP y (the blade) along the die's x axis
-            add("ptp", "PUNCH", fold_base, (0.0, 0.0, t + cell.clearance), qp,
-                comment=f"punch over fold {piece.folds.index(f) + 1}")
-            add("lin", "PUNCH", fold_base, (0.0, 0.0, t), qp, vel=cell.contact_vel, comment="first contact")
-            add("lin", "PUNCH", fold_base, (0.0, 0.0, t - f.stroke_m), qp, vel=cell.stroke_vel,
-                acc=0.1, comment=f"stroke {f.stroke_m * 1e3:.3f} mm on die {_die_name(f, cell)} -> "
-                                 f"{math.degrees(f.compensated_angle_rad):.2f} deg "
-                                 f"loaded, {math.degrees(f.target_angle_rad):.2f} deg after spring-back")
-            events.append(IOEvent(len(moves) - 1, None, False, "dwell at the bottom of the stroke", None, True,
-                                  cell.dwell_s))
-            add("lin", "PUNCH", fold_base, (0.0, 0.0, t + cell.clearance), qp, comment="retract")
+            # the presses along the fold (FoldSpec.strokes): the blade's centre on the die axis at
+            # its distance from the fold's middle; the fold runs along the die's +x or -x
+            (lx0, ly0), (lx1, ly1) = f.line
+            if mirrored:
+                ly0, ly1 = -ly0, -ly1
+            sgn = 1.0 if math.cos(math.atan2(ly1 - ly0, lx1 - lx0) - phi) > 0 else -1.0
+            half = 0.5 * math.hypot(lx1 - lx0, ly1 - ly0)
+            presses = [sgn * (0.5 * (st.blade_s0_m + st.blade_s1_m) - half) for st in f.strokes] or [0.0]
+            for j, xs in enumerate(presses):
+                tag = f" (press {j + 1} of {len(presses)})" if len(presses) > 1 else ""
+                add("ptp" if j == 0 else "lin", "PUNCH", fold_base, (xs, 0.0, t + cell.clearance), qp,
+                    comment=f"punch over fold {piece.folds.index(f) + 1}{tag}")
+                add("lin", "PUNCH", fold_base, (xs, 0.0, t), qp, vel=cell.contact_vel, comment="first contact")
+                add("lin", "PUNCH", fold_base, (xs, 0.0, t - f.stroke_m), qp, vel=cell.stroke_vel,
+                    acc=0.1, comment=f"stroke {f.stroke_m * 1e3:.3f} mm on die {_die_name(f, cell)} -> "
+                                     f"{math.degrees(f.compensated_angle_rad):.2f} deg "
+                                     f"loaded, {math.degrees(f.target_angle_rad):.2f} deg after spring-back{tag}")
+                events.append(IOEvent(len(moves) - 1, None, False, "dwell at the bottom of the stroke", None, True,
+                                      cell.dwell_s))
+                add("lin", "PUNCH", fold_base, (xs, 0.0, t + cell.clearance), qp, comment="retract")
             if n < len(ordered) - 1:
                 # re-grip: the gripped face has risen by half the final bend angle about the die axis
                 alpha = f.target_angle_rad / 2 * (1 if gd[1] >= 0 else -1)

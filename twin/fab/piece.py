@@ -39,6 +39,7 @@ from typing import Iterable, Sequence
 from twin.errors import FabricationError
 from twin.fab.folds import plan_fold
 from twin.fab.springback import SpringbackTable
+from twin.fab.strokes import rescale_strokes
 from twin.fab.tooling import DIE_SET
 from twin.records.fab import FoldSpec, PiecePlan, RobotSpec, Tooling
 from twin.stock.materials import get_material
@@ -324,7 +325,7 @@ def plan_piece(piece_id: str, metal: str, thickness: float, cut: Sequence[Pt],
     for k, (line, direction, angle) in enumerate(folds):
         fl = flange_lengths(cut, line)
         spec = plan_fold(mat, thickness, angle, line, direction, robot, tooling, table, fl, piece=piece_id, fold=k + 1,
-                         dies=None if tooling is not None else (dies or DIE_SET))
+                         dies=None if tooling is not None else (dies or DIE_SET), cut=cut)
         if joints and k in joints:
             spec = dataclasses.replace(spec, joint=joints[k])
         fold_specs.append(spec)
@@ -336,6 +337,10 @@ def plan_piece(piece_id: str, metal: str, thickness: float, cut: Sequence[Pt],
         holes = [tuple(map(float, h)) for h in drill]
     shortened = [(k + 1, -f.flat_correction_m) for k, f in enumerate(fold_specs) if (f.flat_correction_m or 0) < 0]
     cut, fold_specs, holes = flat_pattern(cut, fold_specs, holes)
+    # the presses along each fold follow its line if the correction changed its length a little
+    fold_specs = [dataclasses.replace(f, strokes=rescale_strokes(f.strokes, f.length_m or 0.0, math.dist(*f.line)))
+                  if f.strokes and f.length_m and abs(math.dist(*f.line) - f.length_m) > 1e-9 else f
+                  for f in fold_specs]
     poly = Polygon(cut)
     if not poly.is_valid or poly.area <= 0:
         raise FabricationError(f"piece {piece_id}: the flat pattern corrected for the bend allowance is not a "
@@ -370,9 +375,9 @@ def plan_piece(piece_id: str, metal: str, thickness: float, cut: Sequence[Pt],
     if big:
         notes.append(f"flat pattern shortened for the bend allowance across {len(big)} fold(s) ({', '.join(big)}); "
                      f"the cut and fold lines drawn are the corrected pattern")
-    manual = [i + 1 for i, f in enumerate(fold_specs) if not f.robot_ok]
-    if manual:
-        notes.append(f"folds {', '.join(map(str, manual))} need more force than the robot pushes: fold by hand")
+    for i, f in enumerate(fold_specs):
+        if not f.robot_ok:
+            notes.append(f"fold {i + 1} manual: {f.manual_reason or 'more force than the robot pushes'}")
     return PiecePlan(
         piece_id=piece_id,
         metal=metal,

@@ -43,6 +43,7 @@ from twin.records.fab import (
     PiecePlan,
     RobotSpec,
     RSISegment,
+    Stroke,
     Tooling,
 )
 
@@ -91,6 +92,7 @@ __all__ = [
     "FabPiece",
     "FabPlan",
     "FoldSpec",
+    "Stroke",
     "Frame",
     "IOEvent",
     "Move",

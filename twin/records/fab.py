@@ -9,8 +9,10 @@ angle.  Conversion to mm and degrees happens only at the DXF and KRL edges
 Records here:
 
 * :class:`Tooling` — the air-bending die and punch (defaults in :mod:`twin.fab.tooling`).
+* :class:`Stroke` — one press of the punch blade along a fold (a fold is pressed in one or
+  more strokes, :mod:`twin.fab.strokes`).
 * :class:`FoldSpec` — one fold of a piece: line, direction, target and compensated angle,
-  stroke, force and the robot/manual verdict.
+  stroke, force (the largest per press), its strokes and the robot/manual verdict.
 * :class:`PiecePlan` (alias ``FabPiece``) — everything the workshop and robot need for one piece.
 * :class:`FabPlan` — all pieces of a selected solution, with the tooling and the robot.
 * :class:`MotionPlan` — the robot program of one piece as moves, I/O events and RSI
@@ -28,6 +30,7 @@ __all__ = [
     "MOVE_KINDS",
     "Tooling",
     "RobotSpec",
+    "Stroke",
     "FoldSpec",
     "PiecePlan",
     "FabPiece",
@@ -105,6 +108,34 @@ class RobotSpec(Record):
 
 
 @dataclass(frozen=True)
+class Stroke(Record):
+    """One press of the punch blade along a fold line (:mod:`twin.fab.strokes`).
+
+    Positions are distances along the fold line from its first point ``line[0]`` (m); the
+    fold is ``0 .. length_m``.  Every stroke of a fold goes to the fold's ``stroke_m`` depth.
+
+    Attributes:
+        s0_m, s1_m: the stretch of the fold this stroke bends (strokes of a fold tile
+            ``0 .. length_m`` in the order they are pressed).
+        blade_s0_m, blade_s1_m: where the blade's edge lies along the line (``blade_s1_m -
+            blade_s0_m`` is the blade's length); beyond ``0 .. length_m`` it hangs past the
+            fold's end over no sheet (the plan checks that with the cut outline).
+        contact_m: length of sheet under the blade, which the force acts on (m): the
+            stretch itself, or the blade's whole length for a stroke inside a long fold.
+        force_N: peak bending force of this stroke (N), ``F = C UTS contact t^2 / V``.
+    """
+
+    SCHEMA = "twin.stroke/1"
+
+    s0_m: float
+    s1_m: float
+    blade_s0_m: float
+    blade_s1_m: float
+    contact_m: float
+    force_N: float
+
+
+@dataclass(frozen=True)
 class FoldSpec(Record):
     """One fold of a piece, planned.
 
@@ -115,8 +146,10 @@ class FoldSpec(Record):
         compensated_angle_rad: the loaded bend angle the stroke makes, so that the angle
             after spring-back is the target (rad); >= the target.
         stroke_m: punch travel past first contact with the sheet (m).
-        force_N: peak bending force (N).
-        robot_ok: ``True`` when the robot can push the force; ``False`` plans a manual fold.
+        force_N: peak bending force (N) of the hardest press: the largest ``force_N`` of
+            ``strokes`` (the whole fold's force when there are no strokes: older plans).
+        robot_ok: ``True`` when the robot can push the force (every stroke); ``False`` plans a
+            manual fold (``manual_reason`` says why).
         inside_radius_m: inside bend radius under load (m).
         springback_rad: predicted spring-back at the compensated angle (rad).
         springback_source: ``"table"`` (calibrated) or ``"elastic"`` (closed-form floor).
@@ -135,6 +168,10 @@ class FoldSpec(Record):
         springback_table: the spring-back table the compensation came from (a path, or
             ``"default"`` for the shipped stand-in table); ``springback_source`` says whether
             that table's entries or the elastic floor gave the value.
+        strokes: the presses the robot makes along the fold, in order (:class:`Stroke`); for a
+            manual fold on a die, the presses the least-force layout would need (a guide).
+        manual_reason: why a fold is manual (force per stroke against the robot's capacity on
+            the chosen die, and why no wider die fits); ``""`` for a robot fold.
     """
 
     SCHEMA = "twin.fold/1"
@@ -156,6 +193,8 @@ class FoldSpec(Record):
     die: Tooling | None = None
     die_choice: str = ""
     springback_table: str = ""
+    strokes: tuple[Stroke, ...] = ()
+    manual_reason: str = ""
 
 
 @dataclass(frozen=True)
