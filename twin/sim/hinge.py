@@ -45,6 +45,14 @@ the calibration data standing in for the paper's physical test bends; give measu
 through ``reference`` (a spring-back table file) and the same formula re-calibrates.
 :func:`calibration_factor` reports c (printed by ``twin sim calibrate``).
 
+Beyond that span (a thin sheet on a wide die of the set: 0.5 mm on U40 has Ri/t = 13, on
+U80 26, against 6.4 at most on the default die) c is carried at the span's end, and the
+physical part scales the spring-back with Ri/t.  (Placing the reference by log(Ri/t) but
+clamping it at the range's end, as before, gave c down to 0.27: the hinge sprang back less
+than a quarter of the elastic theory's value, and fab's compensation, which takes the elastic
+floor there, over-bent such folds by ~1 deg in the rehearsal.)  Both parts depend on Ri/t
+alone (M_h ∝ t², ε_s and L_arc/t are functions of Ri/t), so carrying c is exact in that sense.
+
 Numerical part (not physical)
 -----------------------------
 ``armature`` (added rotational inertia on the hinge) sets the hinge's natural frequency to
@@ -189,6 +197,15 @@ def calibration_factor(material: Material, thickness: float, tooling: Tooling | 
     from twin.fab.tooling import DEFAULT_TOOLING
 
     tl = tooling or DEFAULT_TOOLING
+    if reference is None:
+        # both the reference and the physical part depend on Ri/t alone; outside the span the
+        # reference was placed over (0.5-2 mm on the default die) c is carried at its end,
+        # and the physics scales the spring-back with Ri/t beyond it (module docstring)
+        rt = inside_radius(material, thickness, tl) / thickness
+        span = sorted(inside_radius(material, t, DEFAULT_TOOLING) / t for t in _T_SPAN)
+        rt_c = min(max(rt, span[0]), span[1])
+        thickness = inside_radius(material, thickness, DEFAULT_TOOLING) / rt_c
+        tl = DEFAULT_TOOLING
     ref = (reference_springback(material, thickness, tl) if reference is None
            else _reference_from_table(material, thickness, str(reference)))
     if ref is None:
