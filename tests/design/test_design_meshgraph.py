@@ -122,3 +122,23 @@ def test_lane_seams_sit_mid_flank_and_the_root_keeps_the_full_depth():
     assert np.ptp(z) == pytest.approx(h, rel=0.05)
     n_flat = sum(1 for sp in L.specs if sp.seam_kinds[1] == "flat")
     assert np.sum(np.abs(z) < 0.2 * h) >= n_flat > 0  # the mid-flank seams
+
+
+def test_per_scene_cache_is_keyed_by_the_scene_object(arch):
+    """The surface grid is cached per scene object: another scene in between, then an equal
+    scene loaded afresh, give the same graph; the other scene's graph is its own (its
+    anchors lie on its own supports, not the arch's)."""
+    sc, L, g = arch
+    pieces = synthesize("arch-60", 0)
+    outl = {p.id: p.outline for p in pieces}
+    canopy = load_scene(ROOT / "scenes" / "canopy.toml")
+    cp = synthesize("canopy-243", 0)
+    gc = build_mesh_graph(group(canopy, cp, None, GroupingParams(seed=0)), canopy, {p.id: p.outline for p in cp})
+    again = build_mesh_graph(L, load_scene(ROOT / "scenes" / "arch.toml"), outl)
+    assert again == g
+    ss = span_surface(canopy)
+    # the canopy is a cantilever: its anchors all lie on its one supported edge (span a = 0)
+    Va = np.asarray(gc.vertices_3d)[list(gc.anchors)]
+    edge = ss.points(np.zeros(201), np.linspace(0, 1, 201))
+    dist = np.min(np.linalg.norm(Va[:, None, :] - edge[None], axis=-1), axis=1)
+    assert len(gc.anchors) >= 4 and np.all(dist < 0.3)

@@ -27,8 +27,12 @@ def test_run_writes_archive_pareto_solutions_and_report(tiny_run):
     assert par["solutions"], "a tiny arch run has feasible solutions"
     sol = par["solutions"][0]
     d = Path(sol["dir"])
-    for f in ("layout.json", "formfound.json", "structure.json", "meshgraph.json"):
+    for f in ("layout.json", "formfound.json", "structure.json", "meshgraph.json", "formfound.obj", "layout.png"):
         assert (d / f).exists()
+    # mesh files and pictures are written for the reported solutions only, JSON for all
+    reported = {Path(s["dir"]) for s in par["solutions"][:5]}
+    others = [p for p in (tiny_run / "solutions").iterdir() if p not in reported and (p / "formfound.json").exists()]
+    assert all(not (p / "formfound.obj").exists() and not (p / "layout.png").exists() for p in others)
     st = json.loads((d / "structure.json").read_text())
     assert st["objectives"] == pytest.approx(sol["objectives"])
     html = (tiny_run / "report.html").read_text()

@@ -42,17 +42,21 @@ def bounds() -> tuple[np.ndarray, np.ndarray]:
     return np.zeros(N_GENES), np.ones(N_GENES)
 
 
-def decode(x: Sequence[float], pieces: Sequence[Piece], seed: int = 0, base: GroupingParams | None = None) -> GroupingParams:
-    """Grouping parameters for genome ``x`` (d,) on ``pieces``."""
+_KEYS: dict[int, tuple] = {}
+
+
+def _piece_measures(pieces: Sequence[Piece]) -> tuple[list[str], np.ndarray] | None:
+    """Ids of the pieces of known metal and thickness, and their normalised thickness,
+    stiffness E·t and area, (3, P) in [0, 1]; cached per ``pieces`` object (the loop decodes
+    hundreds of genomes on one stock)."""
+    hit = _KEYS.get(id(pieces))
+    if hit is not None and hit[0] is pieces:
+        return hit[1]
     from twin.stock.geometry import polygon_area
     from twin.stock.materials import get_material
 
-    x = np.clip(np.asarray(x, float), 0.0, 1.0)
-    if x.shape != (N_GENES,):
-        raise ValueError(f"genome has {x.size} genes, expected {N_GENES}")
-    v = {name: lo + xi * (hi - lo) for (name, lo, hi), xi in zip(GENES, x)}
     known = [p for p in pieces if p.thickness and p.metal in ("galvanized_steel", "stainless_steel", "aluminium", "copper")]
-    prio: dict[str, float] = {}
+    out = None
     if known:
         t = np.array([p.thickness for p in known])
         et = np.array([get_material(p.metal).youngs_modulus * p.thickness for p in known])
@@ -61,10 +65,26 @@ def decode(x: Sequence[float], pieces: Sequence[Piece], seed: int = 0, base: Gro
         def norm(a):
             return (a - a.min()) / (np.ptp(a) or 1.0)
 
-        key = -(v["prio_thickness"] * norm(t) + v["prio_stiffness"] * norm(et) + v["prio_area"] * norm(area))
-        prio = {p.id: round(float(k), 6) for p, k in zip(known, key)}
+        out = ([p.id for p in known], np.stack([norm(t), norm(et), norm(area)]))
+    if len(_KEYS) > 8:
+        _KEYS.clear()
+    _KEYS[id(pieces)] = (pieces, out)
+    return out
+
+
+def decode(x: Sequence[float], pieces: Sequence[Piece], seed: int = 0, base: GroupingParams | None = None) -> GroupingParams:
+    """Grouping parameters for genome ``x`` (d,) on ``pieces``."""
+    x = np.clip(np.asarray(x, float), 0.0, 1.0)
+    if x.shape != (N_GENES,):
+        raise ValueError(f"genome has {x.size} genes, expected {N_GENES}")
+    v = {name: lo + xi * (hi - lo) for (name, lo, hi), xi in zip(GENES, x)}
+    prio: dict[str, float] = {}
+    m = _piece_measures(pieces)
+    if m is not None:
+        ids, (t, et, area) = m
+        key = -(v["prio_thickness"] * t + v["prio_stiffness"] * et + v["prio_area"] * area)
+        prio = {pid: round(k, 6) for pid, k in zip(ids, key.tolist())}
     base = base or GroupingParams()
     return replace(base, seed=seed, width_tol=v["width_tol"], length_tol=v["length_tol"], depth_scale=v["depth_scale"],
                    flank_angle=v["flank_angle"], w_type=v["w_type"], w_material=v["w_material"], w_fit=v["w_fit"],
                    w_length=v["w_length"], w_support=v["w_support"], priorities=prio)
-

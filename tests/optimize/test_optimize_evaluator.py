@@ -1,0 +1,100 @@
+"""The loop's evaluator: one DesignInputs chain, per-process caches that change no result,
+fast candidate files."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from twin.design.cli import DesignInputs
+from twin.design.genome import N_GENES, decode
+from twin.design.grouping import group
+from twin.design.meshgraph import build_mesh_graph
+from twin.design.scene import load_scene
+from twin.errors import ConfigError, TwinError
+from twin.records import write_json_atomic
+from twin.stock.synth import synthesize
+
+ROOT = Path(__file__).resolve().parents[2]
+ARCH = ROOT / "scenes" / "arch.toml"
+
+
+def test_design_inputs_classify_once_and_give_the_direct_chain(monkeypatch):
+    import twin.stock.classify as cl
+
+    calls = []
+    real = cl.classify_many
+    monkeypatch.setattr(cl, "classify_many", lambda pieces, *a, **k: calls.append(len(pieces)) or real(pieces, *a, **k))
+    inp = DesignInputs(ARCH)
+    assert inp.spec == "arch-60" and len(inp.pieces) == 60 and not calls  # lazy
+    rng = np.random.default_rng(4)
+    made = []
+    for _ in range(6):
+        params = decode(rng.random(N_GENES), inp.pieces, seed=0)
+        try:
+            made.append((params, *inp.layout(params)))
+        except TwinError:
+            continue
+    assert len(made) >= 2 and len(calls) == 1  # classified once, on first use
+    pieces = synthesize("arch-60", 0)
+    sc = load_scene(ARCH)
+    for params, layout, graph in made:
+        # the chain written out by hand (the grouping classifies a bare stock itself)
+        ref = group(sc, pieces, None, params)
+        assert layout.strips == ref.strips and layout.cost == pytest.approx(ref.cost, abs=1e-12)
+        assert graph == build_mesh_graph(ref, sc, {p.id: p.outline for p in pieces})
+
+
+def test_a_scene_without_stock_is_refused_naming_it(tmp_path):
+    text = "\n".join(line for line in ARCH.read_text().splitlines() if not line.startswith("stock"))
+    p = tmp_path / "nostock.toml"
+    p.write_text(text)
+    with pytest.raises(ConfigError, match="nostock.toml.*names no stock"):
+        DesignInputs(p)
+
+
+def test_evaluator_results_do_not_depend_on_the_caches(tmp_path):
+    """Cold (every per-process table rebuilt) and warm evaluations of the same genomes agree exactly."""
+    import twin.design.genome as gm
+    import twin.design.meshgraph as mg
+    from twin.design.optimize import evaluator as E
+
+    ev = E.DesignEvaluator(str(ARCH), seed=0, formfind_seconds=30.0)
+    X = np.random.default_rng(7).random((2, N_GENES))
+
+    def evaluate_all(tag):
+        out = []
+        for i, x in enumerate(X):
+            try:
+                c = ev(x, tmp_path / f"{tag}{i}")
+                out.append((c.feasible, c.objectives, c.constraints))
+            except TwinError as exc:
+                out.append(str(exc))
+        return out
+
+    def cold(tag):
+        E._CACHE.clear(), mg._SURF.clear(), gm._KEYS.clear()
+        return evaluate_all(tag)
+
+    first = cold("a")
+    assert any(not isinstance(r, str) for r in first)
+    assert evaluate_all("w") == first  # caches kept
+    assert cold("c") == first  # rebuilt
+    d = tmp_path / "w0"
+    if (d / "layout.json").exists():
+        assert {f.name for f in d.iterdir()} == {"layout.json", "meshgraph.json", "formfound.json",
+                                                 "structure.json", "params.json"}
+
+
+def test_write_json_fast_matches_the_careful_writer(tmp_path):
+    from twin.design.optimize.evaluator import write_json_fast
+
+    data = {"a": [1.5, 2, {"b": "c"}], "t": (0.1, 0.2), "x": 1e-300}
+    write_json_fast(tmp_path / "f.json", data)
+    write_json_atomic(tmp_path / "s.json", data)
+    assert json.loads((tmp_path / "f.json").read_text()) == json.loads((tmp_path / "s.json").read_text())
+    assert not list(tmp_path.glob(".*tmp"))
+    # NaN and numpy integers are not JSON-clean: the careful writer's conversion applies
+    write_json_fast(tmp_path / "n.json", {"v": float("nan"), "i": np.int64(3), "arr": np.arange(2)})
+    assert json.loads((tmp_path / "n.json").read_text()) == {"v": None, "i": 3, "arr": [0, 1]}
