@@ -24,6 +24,7 @@ STAGES: list[tuple[str, str]] = [
     ("vision", "twin.vision.demo"),
     ("design", "twin.design.demo"),
     ("optimise", "twin.design.optimize.demo"),
+    ("calibrate", "twin.sim.calibrate_demo"),  # spring-back test bends: fab compensates with them
     ("fab", "twin.fab.demo"),
     ("comms", "twin.comms.demo"),
     ("sim", "twin.sim.demo"),
