@@ -52,23 +52,42 @@ def test_one_piece_mesh_equals_the_plain_shell_model():
     assert Rz == pytest.approx(res["mass_kg"] * GRAVITY + 500.0 * 1.2 * 0.1, rel=1e-6)
 
 
-def test_bolted_joints_make_the_shell_a_little_softer_never_stiffer():
+def test_bolted_joints_are_softer_than_the_whole_sheet_and_converge_to_it_when_rigid():
     nodes, faces, fp1, anchors = folded_plate_faces(1)
     _, _, fp3, _ = folded_plate_faces(3)
     args = (["aluminium"] * 3, [0.001] * 3, anchors, Loads(snow=500.0))
     whole = analyse(nodes, faces, fp1, *args, refine=2)
     jointed = analyse(nodes, faces, fp3, *args, refine=2)
     assert jointed["fe"]["joint_springs"] > 0
-    assert whole["max_deflection_m"] < jointed["max_deflection_m"] < 3 * whole["max_deflection_m"]
+    assert whole["max_deflection_m"] < jointed["max_deflection_m"]
+    # bolts 1000x closer and a 1000x stiffer flap: the pieces act as one sheet again
+    rigid = analyse(nodes, faces, fp3, *args, refine=2, joint=BoltJoint(spacing=6e-5, rotation_factor=1e3))
+    assert rigid["max_deflection_m"] == pytest.approx(whole["max_deflection_m"], rel=0.02)
     # loose bolts (1/1000 of the stiffness): much softer, so the joint model matters
-    soft = analyse(nodes, faces, fp3, *args, refine=2, joint=BoltJoint(spacing=150.0))
+    soft = analyse(nodes, faces, fp3, *args, refine=2, joint=BoltJoint(spacing=60.0))
     assert soft["max_deflection_m"] > 2 * jointed["max_deflection_m"]
 
 
 def test_bolt_stiffness_follows_en1993_table_6_11():
     # M6 in 1 mm sheet, fu = 330 MPa: k = 24 * 1.25 * (1.5*1/16) * 6 * 330 N/mm
-    k = BoltJoint().bolt_stiffness(0.001, 330e6)
+    k = BoltJoint(diameter=0.006).bolt_stiffness(0.001, 330e6)
     assert k == pytest.approx(24 * 1.25 * (1.5 / 16) * 6 * 330 * 1e3)
+
+
+def test_joint_rotation_stiffness_is_the_flap_strip_and_independent_of_the_mesh():
+    # 4 D / e with e = lap / 2: 1 mm aluminium, 15 mm lap
+    D = 70e9 * 0.001**3 / (12 * (1 - 0.33**2))
+    assert BoltJoint().rotation_stiffness(D) == pytest.approx(4 * D / 0.0075)
+    nodes, faces, _, anchors = folded_plate_faces(3)
+    fp3 = folded_plate_faces(3)[2]
+    from twin.design.structure import build_shell
+
+    per_m = []
+    for r in (1, 2, 4):
+        model, _, _ = build_shell(nodes, faces, fp3, ["aluminium"] * 3, [0.001] * 3, anchors, refine=r)
+        # total rotational stiffness of the joints (sum over node pairs) per metre of joint line
+        per_m.append(model.spring_stiffness[:, 3].sum())
+    assert per_m[0] == pytest.approx(per_m[1], rel=1e-9) and per_m[1] == pytest.approx(per_m[2], rel=1e-9)
 
 
 def test_shell_without_supports_is_an_error():

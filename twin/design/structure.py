@@ -14,9 +14,9 @@ pieces meet only through the **joint model**:
   pieces: stiffness per bolt from EN 1993-1-8:2005 Table 6.11, component 12 (bolts in
   bearing), ``k = 24·k_b·k_t·d·f_u`` (N/mm with d in mm, f_u in MPa) with
   ``k_t = min(1.5·t/16 mm, 2.5)`` and ``k_b = 1.25`` (end and edge distances of at least
-  2·d, as the plan drills them), spread over the bolt spacing.  Rotations are tied with a
-  stiffness far above the sheets' bending stiffness (the folded double layer of the lap
-  is stiffer than the single sheet), so the joint transmits moments.
+  2·d, as the plan drills them), spread over the bolt spacing.  Rotations are tied by the
+  flap's bending between its fold and the bolt line, ``4·D/(lap/2)`` per metre
+  (:class:`BoltJoint`), independent of the mesh.
 * Support vertices (anchors) are clamped, and so is every FE node on a face edge between
   two support vertices: the shell is bolted to its foundation rail along its whole root.
 
@@ -50,20 +50,31 @@ __all__ = ["BoltJoint", "build_shell", "analyse"]
 
 @dataclass(frozen=True)
 class BoltJoint:
-    """Joint model parameters.
+    """Joint model parameters: a folded overlap (one piece's flap folded onto the
+    neighbour's face) bolted on the flap's centre line, as fab drills it
+    (:mod:`twin.fab.plan`: a 15 mm lap takes M3, pitch ≤ 60 mm).
+
+    * translation: bolts in bearing (EN 1993-1-8:2005 Table 6.11, component 12),
+      smeared along the joint at ``spacing``;
+    * rotation about the joint (and the other two rotations): the flap between its fold
+      and the bolt line, lever ``e = lap / 2``, bends like a plate strip clamped under
+      the bolts: ``k_φ = 4·D/e`` per metre of joint (N·m/rad/m), D = E·t³/(12(1-ν²)) of the
+      thinner sheet.  An upper estimate (between bolts the lap is not clamped); it does
+      not depend on the FE mesh.
 
     Attributes:
-        diameter: bolt diameter d (m); M6 by default.
+        diameter: bolt diameter d (m); M3 by default (the canopy's 15 mm laps).
         spacing: bolt spacing along a joint (m).
         k_b: bearing coefficient (EN 1993-1-8 Table 6.11 note), 1.25 for e >= 2d.
-        rotation_factor: rotational tie stiffness per metre as a multiple of the sheet's
-            plate bending stiffness D = E·t³/(12(1-ν²)) divided by the element size.
+        lap: overlap (flap) width (m).
+        rotation_factor: multiplies k_φ (1: the flap estimate; for sensitivity studies).
     """
 
-    diameter: float = 0.006
-    spacing: float = 0.15
+    diameter: float = 0.003
+    spacing: float = 0.06
     k_b: float = 1.25
-    rotation_factor: float = 100.0
+    lap: float = 0.015
+    rotation_factor: float = 1.0
 
     def bolt_stiffness(self, t: float, fu: float) -> float:
         """Translational stiffness of one bolt (N/m) for sheet thickness t (m) and UTS fu (Pa)."""
@@ -71,13 +82,48 @@ class BoltJoint:
         k_t = min(1.5 * t_mm / 16.0, 2.5)
         return 24.0 * self.k_b * k_t * d_mm * fu_mpa * 1e3  # N/mm → N/m
 
+    def rotation_stiffness(self, D: float) -> float:
+        """Rotational stiffness per metre of joint (N·m/rad/m) for plate stiffness D (N·m)."""
+        return self.rotation_factor * 4.0 * D / (0.5 * self.lap)
+
+
+#: a polygon vertex whose edges turn by less than this (rad) is a point on a straight edge
+#: (a T-junction with a neighbouring piece's joint), not a corner of the face
+STRAIGHT_TURN = np.radians(20.0)
+
 
 def _split_face(corners: np.ndarray) -> list[np.ndarray]:
-    """A k-gon (k, 3) → k quads (each (4, 3)) through its centroid and edge mid-points."""
-    c = corners.mean(axis=0)
-    mids = 0.5 * (corners + np.roll(corners, -1, axis=0))
+    """A k-gon (k, 3) → quads (each (4, 3)) through its centroid and edge mid-points.
+
+    A vertex where the outline runs on nearly straight (turn < :data:`STRAIGHT_TURN`) is
+    a T-junction — the end of a neighbouring piece's joint on this face's edge.  As a
+    corner it would make a quad with a 180° angle there (singular at that node; inverted
+    once refined), so it takes the place of the mid-point of the straight edge it lies on
+    (one per edge).  Returns k' quads, k' the number of real corners.
+    """
     k = len(corners)
-    return [np.array([corners[i], mids[i], c, mids[i - 1]]) for i in range(k)]
+    c = corners.mean(axis=0)
+    straight = np.zeros(k, bool)
+    if k > 4:
+        for i in range(k):
+            a, b = corners[i] - corners[i - 1], corners[(i + 1) % k] - corners[i]
+            cosang = a @ b / max(np.linalg.norm(a) * np.linalg.norm(b), 1e-300)
+            straight[i] = cosang > np.cos(STRAIGHT_TURN)
+        for i in range(k):  # at most one per edge: no two neighbours
+            if straight[i] and straight[(i + 1) % k]:
+                straight[(i + 1) % k] = False
+        if k - straight.sum() < 3:
+            straight[:] = False
+    idx = np.flatnonzero(~straight)
+    kk = len(idx)
+    quads, mids = [], []
+    for j in range(kk):
+        i0, i1 = idx[j], idx[(j + 1) % kk]
+        between = (i1 - i0) % k
+        mids.append(corners[(i0 + 1) % k] if between == 2 else 0.5 * (corners[i0] + corners[i1]))
+    for j in range(kk):
+        quads.append(np.array([corners[idx[j]], mids[j], c, mids[j - 1]]))
+    return quads
 
 
 def build_shell(vertices: np.ndarray, faces: Sequence[Sequence[int]], face_piece: Sequence[int],
@@ -107,7 +153,6 @@ def build_shell(vertices: np.ndarray, faces: Sequence[Sequence[int]], face_piece
     quads_xyz = np.array(quads_xyz)
     elem_piece = np.array(elem_piece)
     elem_face = np.array(elem_face)
-    _check_elements(quads_xyz, elem_face)
     # merge nodes within a piece, never across pieces
     nodes_all, quads_all, face_all, piece_all = [], [], [], []
     offset = 0
@@ -128,6 +173,7 @@ def build_shell(vertices: np.ndarray, faces: Sequence[Sequence[int]], face_piece
     quads = np.vstack(quads_all)
     elem_face = np.concatenate(face_all)
     elem_piece = np.concatenate(piece_all)
+    _check_elements(nodes[quads], elem_face)
     node_piece = np.empty(len(nodes), int)
     node_piece[quads.reshape(-1)] = np.repeat(elem_piece, 4)
     # materials
@@ -209,7 +255,6 @@ def _joint_springs(nodes, quads, pairs, node_piece, elem_piece, piece_metal, pie
     lengths = np.linalg.norm(nodes[edges[:, 0]] - nodes[edges[:, 1]], axis=1)
     np.add.at(trib, edges[:, 0], 0.5 * lengths)
     np.add.at(trib, edges[:, 1], 0.5 * lengths)
-    h_elem = float(np.median(lengths)) if len(lengths) else 0.05
     k = np.zeros((len(pairs), DOF))
     for r, (a, b) in enumerate(pairs):
         pa, pb = node_piece[a], node_piece[b]
@@ -219,7 +264,7 @@ def _joint_springs(nodes, quads, pairs, node_piece, elem_piece, piece_metal, pie
         k[r, :3] = kt * L / joint.spacing
         D = min(mats[pa].youngs_modulus * ta**3 / (12 * (1 - mats[pa].poisson ** 2)),
                 mats[pb].youngs_modulus * tb**3 / (12 * (1 - mats[pb].poisson ** 2)))
-        k[r, 3:] = joint.rotation_factor * D * L / h_elem
+        k[r, 3:] = joint.rotation_stiffness(D) * L
     return pairs, k
 
 

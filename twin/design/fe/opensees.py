@@ -14,10 +14,28 @@ from twin.design.fe.model import DOF, ShellModel
 
 __all__ = ["solve_opensees"]
 
+_VERBOSE = False
 
-def solve_opensees(model: ShellModel) -> np.ndarray:
-    """Nodal displacements (n, 6) of ``model`` computed by OpenSeesPy."""
+
+def solve_opensees(model: ShellModel, element: str = "ShellMITC4", nonlinear: bool = False, steps: int = 10,
+                   tol: float = 1e-6, max_iter: int = 100) -> np.ndarray:
+    """Nodal displacements (n, 6) of ``model`` computed by OpenSeesPy.
+
+    Args:
+        element: ``"ShellMITC4"`` (the element twin's solver implements) or
+            ``"ASDShellQ4"`` (an independent formulation by ASDEA, which also has a
+            corotational large-displacement kinematics).
+        nonlinear: geometrically nonlinear analysis (ASDShellQ4 ``-corotational``,
+            full Newton, the load applied in ``steps`` equal increments); the zero-length
+            joint springs act in the global axes (their relative motion stays small).
+            Captures membrane action of thin sheet at deflections of many thicknesses.
+    Raises:
+        RuntimeError: the analysis did not converge (at the load fraction reached).
+    """
     import openseespy.opensees as ops
+
+    if nonlinear:
+        element = "ASDShellQ4"
 
     ops.wipe()
     ops.model("basic", "-ndm", 3, "-ndf", 6)
@@ -33,7 +51,8 @@ def solve_opensees(model: ShellModel) -> np.ndarray:
         if key not in sections:
             sections[key] = len(sections) + 1
             ops.section("ElasticMembranePlateSection", sections[key], *map(float, key))
-        ops.element("ShellMITC4", e + 1, *[int(n) + 1 for n in q], sections[key])
+        extra = ["-corotational"] if nonlinear else []
+        ops.element(element, e + 1, *[int(n) + 1 for n in q], sections[key], *extra)
     if model.springs is not None and len(model.springs):
         for k, ((a, b), kk) in enumerate(zip(model.springs, model.spring_stiffness)):
             mats = []
@@ -42,20 +61,30 @@ def solve_opensees(model: ShellModel) -> np.ndarray:
                 ops.uniaxialMaterial("Elastic", tag, float(kk[d]))
                 mats.append(tag)
             ops.element("zeroLength", 500000 + k, int(a) + 1, int(b) + 1, "-mat", *mats, "-dir", 1, 2, 3, 4, 5, 6)
-    ops.timeSeries("Constant", 1)
+    ops.timeSeries("Linear" if nonlinear else "Constant", 1)  # load factor ramps with the steps
     ops.pattern("Plain", 1, 1)
     f = model.load_vector().reshape(-1, DOF)
     for i, row in enumerate(f):
         if np.any(row != 0):
             ops.load(i + 1, *map(float, row))
-    ops.system("SparseGeneral")
+    ops.system("UmfPack" if nonlinear else "SparseGeneral")
     ops.numberer("RCM")
     ops.constraints("Plain")
-    ops.algorithm("Linear")
-    ops.integrator("LoadControl", 1.0)
-    ops.analysis("Static")
-    if ops.analyze(1) != 0:
-        raise RuntimeError("OpenSees analysis failed")
+    if nonlinear:
+        ops.test("NormDispIncr", tol, max_iter, 2 if _VERBOSE else 0)
+        ops.algorithm("KrylovNewton")
+        ops.integrator("LoadControl", 1.0 / steps)
+        ops.analysis("Static")
+        for k in range(steps):
+            if ops.analyze(1) != 0:
+                ops.wipe()
+                raise RuntimeError(f"OpenSees nonlinear analysis did not converge at load fraction {(k + 1) / steps:.2f}")
+    else:
+        ops.algorithm("Linear")
+        ops.integrator("LoadControl", 1.0)
+        ops.analysis("Static")
+        if ops.analyze(1) != 0:
+            raise RuntimeError("OpenSees analysis failed")
     u = np.array([ops.nodeDisp(i + 1) for i in range(len(model.nodes))])
     ops.wipe()
     return u
