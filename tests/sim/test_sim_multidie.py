@@ -1,0 +1,72 @@
+"""Rehearsal of a plan on several dies of the set (U20/U40/U60), with short flaps on a wide die.
+
+The regression: on fab's multi-die canopy plan a 30 mm flap on U40 lost its shoulder: the
+concave face's collision triangles included 6 mm × 218 mm slivers, and MuJoCo's capsule-vs-
+sliver contact pushed the piece 10 mm across the die (folds 7–50 deg off).  The canopy piece of
+the fixture is that plan's piece; every fold must land within the rehearsal's ±1 deg after
+spring-back and load within 0.5 deg of the air-bending stroke formula on its own die.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from plan_fixture import CANOPY_CUT, make_multidie_plan
+
+pytestmark = pytest.mark.mujoco
+
+
+@pytest.fixture(scope="module")
+def calibrated_table():
+    from twin.fab.springback import SpringbackTable
+    from twin.fab.tooling import die_named
+    from twin.sim.bendtest import calibrate
+
+    u40 = die_named("U40")
+    entries = calibrate(["galvanized_steel", "aluminium"], [0.0005, 0.001], tooling=u40)
+    return SpringbackTable.from_data({"tooling": {"die_v": u40.die_v, "die_shoulder_radius": u40.die_shoulder_radius,
+                                                  "punch_radius": u40.punch_radius, "die_depth": u40.die_depth},
+                                      "entries": [e.to_dict() for e in entries]})
+
+
+def test_multidie_plan_rehearses_within_tolerance(calibrated_table):
+    from twin.fab.bending import angle_for_stroke
+    from twin.sim.rehearse import ANGLE_TOL_DEG, SEAT_TOL_DEG, rehearse_plan
+    from twin.stock.materials import get_material
+
+    plan = make_multidie_plan(calibrated_table)
+    dies = {f.die.name for p in plan.pieces for f in p.folds}
+    assert len(dies) >= 3
+    # a short flap on a wide die: the canopy piece's first fold, 30 mm from the edge on U40
+    assert plan.pieces[0].folds[0].die.name == "U40"
+    reh = rehearse_plan(plan, media=False)
+    assert reh.extra["folds_as_strip"] == 0
+    for pp, pr in zip(plan.pieces, reh.pieces):
+        assert pr.verdict == "ok", (pr.piece_id, pr.reasons)
+        assert len(pr.folds) == len(pp.folds)
+        mat = get_material(pp.metal)
+        for fs, fr in zip(pp.folds, pr.folds):
+            assert abs(fr.error_deg) <= ANGLE_TOL_DEG, (pr.piece_id, fr)
+            expect = angle_for_stroke(fr.stroke_m, mat, pp.thickness, fs.die)
+            assert abs(math.degrees(fr.loaded_angle_rad - expect)) <= SEAT_TOL_DEG, (pr.piece_id, fs.die.name)
+
+
+def test_concave_face_collision_pieces_are_convex_and_cover_it():
+    from shapely.geometry import Polygon
+    from shapely.ops import unary_union
+
+    from twin.sim.sheet import _HULL_TOL, _convex_parts, _fatness
+
+    P = Polygon(CANOPY_CUT)
+    parts = _convex_parts(P)
+    assert 1 < len(parts) < len(CANOPY_CUT) - 2  # merged: fewer than the triangulation's n - 2
+    for q in parts:
+        assert q.convex_hull.area - q.area < 1e-12
+    U = unary_union(parts)
+    assert P.difference(U).area < 1e-9  # covers the face
+    # and stands out of it by no more than the merge tolerance along the outline
+    assert U.difference(P).area <= _HULL_TOL * P.length
+    # no slivers left on this outline (its triangulation has triangles of fatness 0.003)
+    assert min(_fatness(q) for q in parts) > 0.3
