@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from twin.design.metrics import TimeModel, cut_edges, fabrication, similarity, waste
+from twin.design.metrics import TimeModel, cut_edges, fabrication, similarity, support_trend, waste
 from twin.records import Piece
 
 SQUARE = ((0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0))
@@ -57,3 +57,54 @@ def test_similarity_to_a_plane():
     assert s["mean_m"] == pytest.approx(0.04 / 3)
     assert s["max_m"] == pytest.approx(0.03)
     assert s["hausdorff_m"] == pytest.approx(np.hypot(4.0, 0.03))  # the far sample to (1, 0, -0.03)
+
+
+def _tapered_corrugation(nx=10, waves=3, L=2.0, pitch=0.4, h0=0.4, h1=0.08):
+    """A triangle-wave corrugated cantilever along x, support line at x = 0, depth h0 at
+    the support tapering linearly to h1 at the tip; one piece per row of faces."""
+    xs = np.linspace(0.0, L, nx + 1)
+    ny = 2 * waves + 1
+    ys = np.linspace(0.0, waves * pitch, ny)
+    h = h0 + (h1 - h0) * xs / L
+    V = np.array([[x, y, (j % 2) * hx] for x, hx in zip(xs, h) for j, y in enumerate(ys)])
+    idx = np.arange(len(V)).reshape(nx + 1, ny)
+    faces = [(idx[i, j], idx[i + 1, j], idx[i + 1, j + 1], idx[i, j + 1]) for i in range(nx) for j in range(ny - 1)]
+    face_piece = [i for i in range(nx) for _ in range(ny - 1)]
+    return V, faces, face_piece, list(idx[0]), xs, h
+
+
+def test_support_trend_of_a_tapered_corrugation_with_thinner_sheets_toward_the_tip():
+    V, faces, fp, sup, xs, h = _tapered_corrugation()
+    t = np.linspace(0.002, 0.0005, 10)  # piece i: row i, thinner away from the support
+    r = support_trend(V, faces, fp, ["galvanized_steel"] * 10, t, sup, bins=5)
+    d = np.array(r["depth_m"])
+    # each band holds 2-3 vertex rows; its peak-to-peak depth lies between their depths
+    edges = np.linspace(0, 2.0, 6)
+    for k in range(5):
+        rows = (xs >= edges[k] - 1e-9) & (xs <= edges[k + 1] + 1e-9)
+        assert h[rows].min() - 0.02 <= d[k] <= h[rows].max() + 0.02
+    assert np.all(np.diff(d) < 0)
+    assert r["spearman"]["depth"] == pytest.approx(-1.0)
+    assert r["spearman"]["Et"] == pytest.approx(-1.0)
+    assert r["spearman"]["Eth2"] == pytest.approx(-1.0)
+    from twin.stock.materials import get_material
+
+    et = np.array(r["Et_N_per_m"]) / get_material("galvanized_steel").youngs_modulus
+    assert t[1] < et[0] < t[0] and t[-1] < et[-1] < t[-2]  # area-weighted means of the band's two rows
+
+
+def test_support_trend_sees_stiffness_rising_away_from_the_support_and_no_depth_on_a_flat_plate():
+    V, faces, fp, sup, _, _ = _tapered_corrugation(h0=0.0, h1=0.0)
+    t = np.linspace(0.0005, 0.002, 10)
+    r = support_trend(V, faces, fp, ["aluminium"] * 10, t, sup, bins=4)
+    assert max(r["depth_m"]) < 1e-9
+    assert np.isnan(r["spearman"]["depth"])
+    assert r["spearman"]["Et"] == pytest.approx(1.0)
+
+
+def test_support_trend_needs_supports():
+    from twin.errors import EvaluationError
+
+    V, faces, fp, _, _, _ = _tapered_corrugation()
+    with pytest.raises(EvaluationError, match="support"):
+        support_trend(V, faces, fp, ["aluminium"] * 10, [0.001] * 10, [])

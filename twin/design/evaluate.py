@@ -52,7 +52,8 @@ def deflection_limit(scene: DesignScene) -> tuple[float, str]:
 
 
 def evaluate(scene: DesignScene, stock: Mapping[str, Piece], layout: Layout, formfound, refine: int = 1,
-             robot_force_ok=None, limit: tuple[float, str] | None = None, supports=None) -> dict:
+             robot_force_ok=None, limit: tuple[float, str] | None = None, supports=None,
+             trend: bool = False) -> dict:
     """Evaluate one candidate.
 
     Args:
@@ -67,6 +68,9 @@ def evaluate(scene: DesignScene, stock: Mapping[str, Piece], layout: Layout, for
         limit: precomputed :func:`deflection_limit`.
         supports: vertex indices held by the supports (default: ``formfound.supports``,
             the fixed and the sliding anchors; else ``formfound.anchors``).
+        trend: also return ``support_trend`` (:func:`twin.design.metrics.support_trend`:
+            corrugation depth and sheet stiffness against the distance from the support,
+            with Spearman's ρ); ~15 ms, meant for selected solutions and reports.
     Returns:
         dict with ``structure`` (see :func:`twin.design.structure.analyse`), ``waste``,
         ``fabrication``, ``similarity``, ``objectives`` and ``constraints``.
@@ -110,7 +114,7 @@ def evaluate(scene: DesignScene, stock: Mapping[str, Piece], layout: Layout, for
         "boundary": float(res.get("boundary_violations", 0)),
         "planarity": res.get("max_planarity_mm", 0.0) / 0.5 - 1.0,
     }
-    return {
+    out = {
         "structure": st | {"deflection_limit_m": lim, "deflection_rule": rule},
         "waste": w,
         "fabrication": fab,
@@ -119,6 +123,10 @@ def evaluate(scene: DesignScene, stock: Mapping[str, Piece], layout: Layout, for
         "constraints": constraints,
         "feasible": all(v <= 0 for v in constraints.values()),
     }
+    if trend:
+        out["support_trend"] = metrics.support_trend(np.asarray(ff.vertices, float), ff.faces, ff.face_piece,
+                                                     metal, thick, list(supports))
+    return out
 
 
 def _joint_length(ff) -> float:

@@ -1,5 +1,6 @@
 """Non-structural evaluation criteria: material waste, fabrication complexity and time,
-similarity to the target surface.
+similarity to the target surface; and how corrugation depth and sheet stiffness run
+with the distance from the support (:func:`support_trend`).
 
 Units: m, m², s.  Inputs are records: the :class:`~twin.records.design.Layout` (which
 pieces are used, and how), the stock pieces (their real outlines), the cut outlines that
@@ -16,7 +17,7 @@ import numpy as np
 from twin.records import Piece
 from twin.stock.geometry import polygon_area
 
-__all__ = ["TimeModel", "waste", "cut_edges", "fabrication", "similarity"]
+__all__ = ["TimeModel", "waste", "cut_edges", "fabrication", "similarity", "support_trend"]
 
 
 @dataclass(frozen=True)
@@ -169,3 +170,125 @@ def similarity(points: np.ndarray, closest_point, target_samples: np.ndarray | N
         back, _ = cKDTree(points).query(np.asarray(target_samples, float))
         out["hausdorff_m"] = float(max(d.max(), back.max()))
     return out
+
+
+def _distance_to_polyline(P: np.ndarray, line: np.ndarray) -> np.ndarray:
+    """Distance (n,) of points P (n, 3) to the polyline ``line`` (k, 3) (one point: to it)."""
+    if len(line) == 1:
+        return np.linalg.norm(P - line[0], axis=1)
+    best = np.full(len(P), np.inf)
+    for a, b in zip(line[:-1], line[1:]):
+        d = b - a
+        s = np.clip((P - a) @ d / max(float(d @ d), 1e-300), 0.0, 1.0)
+        best = np.minimum(best, np.linalg.norm(P - (a + s[:, None] * d), axis=1))
+    return best
+
+
+def _order_support(S: np.ndarray) -> np.ndarray:
+    """Support points (k, 3) in order along the support line (its principal direction)."""
+    if len(S) < 3:
+        return S
+    c = S - S.mean(axis=0)
+    axis = np.linalg.svd(c, full_matrices=False)[2][0]
+    return S[np.argsort(c @ axis)]
+
+
+def support_trend(vertices: np.ndarray, faces: Sequence[Sequence[int]], face_piece: Sequence[int],
+                  piece_metal: Sequence[str], piece_thickness: Sequence[float], supports: Sequence[int],
+                  bins: int = 8) -> dict:
+    """Built corrugation depth and sheet stiffness against the distance from the support.
+
+    The issue's design intent for a cantilever — the corrugation deepens toward the
+    support and the heavier/stiffer sheets sit near it — made measurable.
+
+    * distance: of each mesh vertex / face centroid to the support line (the polyline
+      through the support vertices, in their order along the line), m;
+    * depth of a distance band (``bins`` equal bands from 0 to the largest distance): the
+      heights of the band's vertices (ridges, valleys, seams) along the band's mean face
+      normal, less their least-squares plane in the two in-plane coordinates; depth =
+      max − min (peak to peak, m).  Curvature of the surface across the band counts as
+      depth too (it adds to the section's lever arm as the corrugation does);
+    * per face: membrane stiffness E·t (N/m), mass per area ρ·t (kg/m²) and the beam
+      measure E·t·h² (N·m, h the depth of the face's band);
+    * trend statistic: Spearman's rank correlation ρ with the distance (scipy) — over the
+      bands for the depth, over the faces (each counted once) for the others.  ρ = −1: falls
+      monotonically away from the support (the intent); +1: rises; near 0: no trend.
+
+    Args:
+        vertices (n, 3) m, faces, face_piece (F,): the form-found mesh; piece_metal,
+            piece_thickness (P,) (m): per piece; supports: vertex indices on the support.
+    Returns:
+        dict: ``distance_m``, ``depth_m``, ``Et_N_per_m``, ``mass_kg_per_m2``, ``Eth2_Nm``
+        (per band: band centre, depth, area-weighted means of the faces whose centroid is
+        in the band; NaN for an empty band) and ``spearman`` {``depth``, ``Et``, ``mass``,
+        ``Eth2``} (NaN where a quantity is constant), ``bins``.
+    """
+    from scipy.stats import spearmanr
+
+    from twin.errors import EvaluationError
+    from twin.stock.materials import get_material
+
+    V = np.asarray(vertices, float)
+    if len(supports) == 0:
+        raise EvaluationError("support_trend: no support vertices given")
+    if bins < 2:
+        raise EvaluationError(f"support_trend: bins must be >= 2, got {bins}")
+    line = _order_support(V[list(supports)])
+    dv = _distance_to_polyline(V, line)
+    edges = np.linspace(0.0, float(dv.max()) * (1 + 1e-9), bins + 1)
+    centre = 0.5 * (edges[:-1] + edges[1:])
+    face_piece = np.asarray(face_piece, int)
+    cen = np.array([V[list(f)].mean(axis=0) for f in faces])
+    vec_area = np.array([_vector_area(V[list(f)]) for f in faces])  # (F, 3), |.| = area
+    area = np.linalg.norm(vec_area, axis=1)
+    df = _distance_to_polyline(cen, line)
+    band_f = np.clip(np.searchsorted(edges, df, side="right") - 1, 0, bins - 1)
+    depth = np.full(bins, np.nan)
+    band_v = np.clip(np.searchsorted(edges, dv, side="right") - 1, 0, bins - 1)
+    for k in range(bins):
+        P = V[band_v == k]
+        nv = vec_area[band_f == k]
+        if len(P) < 4 or len(nv) == 0:
+            continue
+        # the band's mean surface: normal = mean face normal (the faces are wound alike),
+        # then the heights along it less their least-squares plane in the in-plane coordinates
+        n = nv.sum(axis=0)
+        n /= max(np.linalg.norm(n), 1e-300)
+        a = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
+        a /= np.linalg.norm(a)
+        b = np.cross(n, a)
+        c = P - P.mean(axis=0)
+        A = np.column_stack([np.ones(len(P)), c @ a, c @ b])
+        hgt = c @ n
+        res = hgt - A @ np.linalg.lstsq(A, hgt, rcond=None)[0]
+        depth[k] = float(res.max() - res.min())
+    mats = {m: get_material(m) for m in set(piece_metal)}
+    E = np.array([mats[piece_metal[p]].youngs_modulus for p in face_piece])
+    rho = np.array([mats[piece_metal[p]].density for p in face_piece])
+    t = np.asarray(piece_thickness, float)[face_piece]
+    h_f = np.nan_to_num(depth, nan=0.0)[band_f]
+    per_face = {"Et": E * t, "mass": rho * t, "Eth2": E * t * h_f**2}
+    out = {"bins": bins, "distance_m": centre.tolist(), "depth_m": depth.tolist()}
+    names = {"Et": "Et_N_per_m", "mass": "mass_kg_per_m2", "Eth2": "Eth2_Nm"}
+    for key, vals in per_face.items():
+        band = np.full(bins, np.nan)
+        for k in range(bins):
+            s = band_f == k
+            if s.any():
+                band[k] = float(np.sum(vals[s] * area[s]) / np.sum(area[s]))
+        out[names[key]] = band.tolist()
+
+    def rho_of(x, y):
+        ok = np.isfinite(x) & np.isfinite(y)
+        if ok.sum() < 3 or np.ptp(y[ok]) == 0 or np.ptp(x[ok]) == 0:
+            return float("nan")
+        return float(spearmanr(x[ok], y[ok])[0])
+
+    out["spearman"] = {"depth": rho_of(centre, depth), **{k: rho_of(df, v) for k, v in per_face.items()}}
+    return out
+
+
+def _vector_area(P: np.ndarray) -> np.ndarray:
+    """Vector area (3,) of a 3D polygon (k, 3) (Newell): normal × area (m²)."""
+    c = P - P.mean(axis=0)
+    return 0.5 * np.sum(np.cross(c, np.roll(c, -1, axis=0)), axis=0)
