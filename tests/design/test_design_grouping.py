@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 
 from twin.design.analysis import piece_depth_factor
 from twin.design.grouping import (Rules, _Options, _Search, build_candidates, check_layout, fold_stations, group,
-                                  search, slot_options, _spec_arrays, _placed_records)
+                                  rules_for, search, slot_options, _spec_arrays, _placed_records)
 from twin.design.scene import load_scene
 from twin.errors import DesignInfeasible
 from twin.records.design import GroupingParams, Layout, StripSpec
@@ -369,3 +369,65 @@ def test_strongly_oblique_ends_are_cut_back_to_the_skew_limit():
         assert all(Polygon(p.outline).buffer(1e-9).contains(Point(c)) for c in q)
     assert cand.length[0] < 0.8 - 0.05  # the steep one lost its oblique tips
     assert cand.length[1] == pytest.approx(0.8, abs=0.01)  # the mild one kept its length
+
+
+def _split_stock():
+    """Wide sheets (one flank of a 1-corrugation arch) for about half its length, half-width
+    sheets (two lanes) for about half: no whole-length lane count can be filled."""
+    wide = [rect(f"W{i}", L, 0.43) for i, L in enumerate([0.5, 0.6, 0.55, 0.65, 0.5, 0.6])]
+    narrow = [rect(f"N{i}", L, 0.215) for i, L in enumerate([0.3, 0.35, 0.4, 0.45, 0.5, 0.55, 0.6] * 2)]
+    return wide + narrow
+
+
+def test_split_at_a_station_fills_what_no_whole_length_lane_count_can():
+    from twin.design.analysis import analyse
+
+    sc = load_scene(ROOT / "scenes" / "arch.toml")
+    pieces = _split_stock()
+    base = GroupingParams(corrugations=1, allow_partition=False)
+    with pytest.raises(DesignInfeasible, match="corrugation 0 cannot be filled"):
+        group(sc, pieces, None, base)
+    params = replace(base, split_at=(0.25, 0.5, 0.75))
+    L = group(sc, pieces, None, params)
+    rules = rules_for(sc, params, analyse(sc, params).cantilever)
+    assert check_layout(L, rules, build_candidates(pieces, None, False)) == []
+    a_s, k2, m2 = L.stats["splits"][0]
+    before = [s for s, sp in enumerate(L.specs) if sp.joined == (False, True)]
+    after = [s for s, sp in enumerate(L.specs) if sp.joined == (True, False)]
+    assert len(before) == 2 * L.stats["lanes"][0] and len(after) == 2 * m2 and len(L.specs) == len(before) + len(after)
+    ts = {round(L.specs[s].length, 9) for s in before} | {round(L.specs[s].start, 9) for s in after}
+    assert len(ts) == 1  # one transition station (the same span parameter on every strip)
+    t_split = ts.pop()
+    for s in before:  # the last piece laps across the transition: ends half an overlap beyond it
+        p = L.strips[s][-1]
+        assert p.start + p.length == pytest.approx(t_split + rules.overlap / 2)
+    for s in after:
+        assert L.strips[s][0].start == pytest.approx(t_split - rules.overlap / 2)
+    # the wide sheets where the flank is one strip, the narrow ones where it is in lanes
+    one = before if L.stats["lanes"][0] == 1 else after
+    assert {p.piece_id[0] for s in one for p in L.strips[s]} == {"W"}
+    assert {p.piece_id[0] for s in set(before + after) - set(one) for p in L.strips[s]} == {"N"}
+    # the branch count stays: the corrugation depth is the same on both sides of the joint
+    d = [float(np.interp(t_split, L.specs[s].stations, L.specs[s].depths)) for s in before + after]
+    assert max(d) - min(d) < 1e-12
+    # the transition joint is no fold line; other neighbour joints still are
+    for s in before + after:
+        for p in L.strips[s]:
+            assert all(abs(tl - t_split) > 1e-6 and abs(tr - t_split) > 1e-6 for tl, tr in p.fold_stations)
+    assert sum(len(p.fold_stations) for p in L.placed()) > 0
+    assert type(L).from_dict(L.to_dict()).specs == L.specs
+    assert group(sc, pieces, None, params).strips == L.strips  # deterministic
+
+
+def test_split_transition_joints_pair_the_strips_across_the_station():
+    from twin.design.analysis import analyse, neighbours, strips_for, transitions
+
+    sc = load_scene(ROOT / "scenes" / "arch.toml")
+    p = GroupingParams(corrugations=1)
+    specs = strips_for(sc, analyse(sc, p), [1], 0.06, [1], [(0.5, 1, 2)])
+    tr = transitions(specs)
+    # each flank strip before the split meets the two lanes of its flank after it, seam to seam
+    assert [(i, j) for i, j, _, _ in tr] == [(0, 2), (0, 3), (1, 4), (1, 5)]
+    assert all(abs((hi - lo) - (specs[j].seam_b[1] - specs[j].seam_b[0])) < 1e-12 for _, j, lo, hi in tr)
+    left, right = neighbours(specs)
+    assert left == [[], [0], [], [2], [3], [4]] and right[0] == [1] and right[3] == [4]

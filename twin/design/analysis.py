@@ -41,7 +41,7 @@ import numpy as np
 from twin.constants import GRAVITY
 from twin.records.design import DesignScene, GroupingParams, StripSpec
 
-__all__ = ["SurfaceAnalysis", "analyse", "strips_for", "seam_offset", "piece_depth_factor", "REFERENCE_SHEET",
+__all__ = ["SurfaceAnalysis", "analyse", "strips_for", "neighbours", "transitions", "seam_offset", "piece_depth_factor", "REFERENCE_SHEET",
            "DEPTH_RULE_SOURCE"]
 
 #: The sheet the strip widths are computed for: (E Pa, t m, density kg/m^3) — 1 mm galvanised steel.
@@ -193,55 +193,92 @@ def _analyse(scene: DesignScene, params: GroupingParams) -> SurfaceAnalysis:
 
 
 def strips_for(scene: DesignScene, an: SurfaceAnalysis, branching: list[int] | tuple[int, ...] | None = None,
-               length_tol: float = 0.06, lanes: list[int] | tuple[int, ...] | None = None) -> list[StripSpec]:
+               length_tol: float = 0.06, lanes: list[int] | tuple[int, ...] | None = None,
+               splits: list | tuple | None = None) -> list[StripSpec]:
     """The strips of the virtual grid for corrugation branch counts ``branching`` (default all 1)
     and lane counts ``lanes`` (default all 1): each flank of corrugation ``c`` is built from
     ``lanes[c]`` strips side by side, ``"flat"`` seams between them, each a ``1/lanes`` share
-    of the flank's width and of its rise (the corrugation keeps its full depth)."""
+    of the flank's width and of its rise (the corrugation keeps its full depth).
+
+    ``splits[c]`` (default None each) = ``(a_s, k2, m2)`` splits corrugation ``c`` at span
+    parameter ``a_s`` in (0, 1): from there onward it is built as ``k2`` branches of ``m2``
+    lanes (before it as ``branching[c]`` x ``lanes[c]``).  Its strips before the split come
+    first (``length`` = the split's station on each, ``joined[1]``), then those after it
+    (``start`` = that station, ``joined[0]``); strips stay in order of their left seam
+    within each part, so a strip's left neighbours are the earlier strips whose right seam
+    is its left seam (:func:`neighbours`)."""
     n = an.corrugations
     branching = list(branching or [1] * n)
     lanes = list(lanes or [1] * n)
+    splits = list(splits or [None] * n)
     fr = np.linspace(0.0, 1.0, len(an.b_of_s))
     E, t, _ = REFERENCE_SHEET
     specs: list[StripSpec] = []
     # strip boundaries as fractions of the cross width
-    bounds: list[tuple[float, float, int, int, int, int, int]] = []  # (s0, s1, parent, sub, side, lane, lanes)
+    bounds: list[tuple] = []  # (s0, s1, parent, sub, side, lane, lanes, branches, part)
+    sub = -1
     for c in range(n):
-        k, m = branching[c], lanes[c]
-        for j in range(k):
-            for side in (0, 1):
-                for ln in range(m):
-                    s0 = (c + (j + (side + ln / m) / 2) / k) / n
-                    s1 = (c + (j + (side + (ln + 1) / m) / 2) / k) / n
-                    bounds.append((s0, s1, c, j, side, ln, m))
-    sub_index = 0
-    total = len(bounds)
-    for idx, (s0, s1, parent, sub, side, ln, m) in enumerate(bounds):
-        if side == 0 and ln == 0 and idx > 0:
-            sub_index += 1
-        kb = branching[parent]
+        if splits[c] is None:
+            parts = [(branching[c], lanes[c], 0)]
+        else:  # -1: before the split station, +1: from it onward
+            parts = [(branching[c], lanes[c], -1), (int(splits[c][1]), int(splits[c][2]), 1)]
+        base = sub
+        for k, m, part in parts:
+            for j in range(k):
+                for side in (0, 1):
+                    for ln in range(m):
+                        s0 = (c + (j + (side + ln / m) / 2) / k) / n
+                        s1 = (c + (j + (side + (ln + 1) / m) / 2) / k) / n
+                        bounds.append((s0, s1, c, base + 1 + j, side, ln, m, k, part))
+            sub = max(sub, base + k)
+    for idx, (s0, s1, parent, sub_index, side, ln, m, kb, part) in enumerate(bounds):
         geo = an._strips.get((s0, s1, kb, m, side, length_tol))
         if geo is None:
             geo = an._strips[(s0, s1, kb, m, side, length_tol)] = _strip_geometry(an, s0, s1, kb, m, side, length_tol, fr)
         stations, widths, h, b0, b1, long_side = geo
-        if idx == 0:
+        if s0 <= 1e-12:
             left = "edge"
         elif ln > 0:
             left = "flat"
         else:
             left = "valley" if side == 0 else "ridge"
-        if idx == total - 1:
+        if s1 >= 1.0 - 1e-12:
             right = "edge"
         elif ln < m - 1:
             right = "flat"
         else:
             right = "ridge" if side == 0 else "valley"
+        start, end, joined = 0.0, stations[-1], (False, False)
+        if part:
+            ts = float(np.interp(splits[parent][0], an.a, stations))
+            if part < 0:
+                end, joined = ts, (False, True)
+            else:
+                start, joined = ts, (True, False)
         specs.append(StripSpec(
-            index=idx, corrugation=sub_index, side=side, parent=parent, length=stations[-1],
+            index=idx, corrugation=sub_index, side=side, parent=parent, length=end,
             stations=stations, widths=widths, depths=h, seam_b=(b0, b1), seam_kinds=(left, right),
-            long_side=long_side, reference_stiffness=E * t, lane=ln, lanes=m,
+            long_side=long_side, reference_stiffness=E * t, lane=ln, lanes=m, start=start, joined=joined,
         ))
     return specs
+
+
+def neighbours(specs: list[StripSpec] | tuple[StripSpec, ...]) -> tuple[list[list[int]], list[list[int]]]:
+    """``(left, right)``: per strip, the strips across its left (right) seam whose station
+    ranges overlap its own, in order of their start — ``[s - 1]`` and ``[s + 1]`` unless a
+    corrugation is split at a station."""
+    S = len(specs)
+    left: list[list[int]] = [[] for _ in range(S)]
+    right: list[list[int]] = [[] for _ in range(S)]
+    for s in range(S):
+        a = specs[s]
+        for j in range(S):
+            b = specs[j]
+            if j != s and abs(b.seam_b[1] - a.seam_b[0]) < 1e-9 and b.start < a.length - 1e-9 and a.start < b.length - 1e-9:
+                left[s].append(j)
+                right[j].append(s)
+    key = lambda j: specs[j].start  # noqa: E731
+    return [sorted(x, key=key) for x in left], [sorted(x, key=key) for x in right]
 
 
 def _strip_geometry(an: SurfaceAnalysis, s0: float, s1: float, kb: int, m: int, side: int, length_tol: float,
@@ -272,6 +309,24 @@ def _strip_geometry(an: SurfaceAnalysis, s0: float, s1: float, kb: int, m: int, 
         long_side = 1 if right_is_up == up_longer else -1
     return (tuple(float(x) for x in stations), tuple(float(x) for x in widths), tuple(float(x) for x in h),
             b0, b1, long_side)
+
+
+def transitions(specs: list[StripSpec] | tuple[StripSpec, ...]) -> list[tuple[int, int, float, float]]:
+    """The transition joints of corrugations split at a station: ``(before, after, b0, b1)``
+    per pair of a strip ending at the split (``joined[1]``) and one of the same corrugation
+    beginning there (``joined[0]``) whose seams overlap across ``[b0, b1]`` (cross
+    parameters); the joint lies at the split station (``specs[before].length`` on the
+    before strip's guide curve, ``specs[after].start`` on the after strip's)."""
+    out = []
+    for i, a in enumerate(specs):
+        if not a.joined[1]:
+            continue
+        for j, b in enumerate(specs):
+            if b.joined[0] and b.parent == a.parent:
+                lo, hi = max(a.seam_b[0], b.seam_b[0]), min(a.seam_b[1], b.seam_b[1])
+                if hi > lo + 1e-12:
+                    out.append((i, j, lo, hi))
+    return out
 
 
 def seam_offset(spec: StripSpec, right: bool) -> float:

@@ -28,6 +28,7 @@ from typing import Sequence
 import numpy as np
 
 from twin.design import placement
+from twin.design.analysis import neighbours
 from twin.design.placement import (TYPE_COST, Candidates, Rules, _Options, _lerp, _req, _slot_options,
                                    _spec_arrays, build_candidates, check_layout, fold_stations, layout_cost,
                                    rules_for, slot_options)
@@ -95,8 +96,9 @@ class _Placed:
 
 class _Search:
     def __init__(self, specs, cand: Candidates, rules: Rules, params: GroupingParams):
-        self.specs = specs
-        self.sarr = [_spec_arrays(s) for s in specs]
+        self.cand = cand
+        self.rules = rules
+        self._set_geometry(list(specs))
         self.cand = cand
         self.rules = rules
         self.params = params
@@ -117,7 +119,7 @@ class _Search:
         self.ref_area = float(np.median(cand.area)) if len(cand) else 1.0
         self.whole_used = np.zeros(cand.n_pieces, dtype=bool)
         self.frag_used = np.zeros((cand.n_pieces, 2), dtype=bool)
-        self.strips: list[list[_Placed]] = [[] for _ in specs]
+        self.strips: list[list[_Placed]] = [[] for _ in self.specs]
         self._init_usage()
         self.delta = np.zeros(len(specs) + 1, dtype=int)
         self.first_nodes = 0
@@ -126,6 +128,33 @@ class _Search:
         self.backtracks = 0
         self.fail: tuple[int, float] | None = None
         self.beam = params.beam
+
+    def _set_geometry(self, specs: list[StripSpec]) -> None:
+        """Strips, their neighbours and fill ranges ``[t0, tend]`` (a split's transition
+        joint laps across the split station: half the overlap on each side)."""
+        self.specs = specs
+        self.sarr = [_spec_arrays(sp) for sp in specs]
+        self.left, self.right = neighbours(specs)
+        ov = self.rules.overlap / 2
+        self.t0 = [sp.start - ov if sp.joined[0] else sp.start for sp in specs]
+        self.tend = [sp.length + ov if sp.joined[1] else sp.length for sp in specs]
+        self.full_len = [sp.stations[-1] for sp in specs]
+        self.plain = all(self.left[k] == ([k - 1] if k else []) for k in range(len(specs)))
+
+    def left_row(self, s: int) -> list[_Placed]:
+        """The pieces along strip ``s``'s left seam, in order (one strip's row unless a
+        neighbouring corrugation is split at a station)."""
+        ls = self.left[s]
+        if len(ls) == 1:
+            return self.strips[ls[0]]
+        return [pl for j in ls for pl in self.strips[j]]
+
+    def _kbase(self, s: int, left: list[_Placed]) -> int:
+        """Left pieces whose mid-point lies before strip ``s``'s start (0 from the span start)."""
+        t0 = self.t0[s]
+        if t0 <= 0.0:
+            return 0
+        return sum(1 for pl in left if pl.t + pl.ell / 2 <= t0 + 1e-9)
 
     # -- usage -----------------------------------------------------------------------------
     def avail(self) -> np.ndarray:
@@ -162,14 +191,14 @@ class _Search:
         ``k + delta``; the first slot chooses ``delta`` (0: a short first piece, 1: a long
         one, which lines strip s up with strip s - 2 in a brickwork pattern).
         """
-        if s == 0:
+        if not self.left[s]:
             return "free", 0.0
-        left = self.strips[s - 1]
-        k = len(self.strips[s]) + delta
+        left = self.left_row(s)
+        k = len(self.strips[s]) + delta + self._kbase(s, left)
         if k >= len(left):
             return "last", 0.0
         m = left[k].t + left[k].ell / 2
-        if m >= self.specs[s].length - self.rules.min_len:
+        if m >= self.tend[s] - self.rules.min_len:
             return "last", 0.0
         if m - t < self.rules.min_len:
             return None
@@ -177,7 +206,7 @@ class _Search:
 
     def ranked(self, s: int, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Ranked options for the next slot: option indices, placed lengths, offsets."""
-        if s > 0 and not self.strips[s]:
+        if self.left[s] and not self.strips[s]:
             deltas = (0, 1)
         else:
             deltas = (self.delta[s],)
@@ -193,7 +222,7 @@ class _Search:
             if d == 0:
                 first = mode[0]
             idx, ell, r0, r1 = _slot_options(self.opts, self.specs[s], self.sarr[s], t, mode[0], mode[1],
-                                             self.rules, self.avail())
+                                             self.rules, self.avail(), self.tend[s])
             if idx.size:
                 parts.append((idx, ell, np.full(idx.size, d), self._score(s, t, mode, idx, ell, r0, r1)))
         if not parts:
@@ -228,7 +257,7 @@ class _Search:
         score = (self.o_type[idx] + p.w_material * mat + p.w_fit * fit + p.w_length * lm
                  + p.w_area * eff + self.o_prio[idx] + self.o_jitter[idx])
         if self.rules.stiff_at_support:
-            x = t / self.specs[s].length
+            x = t / self.full_len[s]
             want = x if self.rules.cantilever else 1.0 - abs(2 * x - 1)
             score = score + p.w_support * np.abs(self.o_srank[idx] - want)
         return score
@@ -236,12 +265,15 @@ class _Search:
     def _neighbour(self, s: int, t: float) -> int | None:
         if self.strips[s]:
             return int(self.opts.ci[self.strips[s][-1].opt])
-        if s > 0 and self.strips[s - 1]:
-            return int(self.opts.ci[self.strips[s - 1][0].opt])
+        if self.left[s]:
+            left = self.left_row(s)
+            for pl in left:
+                if pl.t + pl.ell > t:
+                    return int(self.opts.ci[pl.opt])
         return None
 
     def _lower_bound(self, s: int, t: float) -> float:
-        rem = self.specs[s].length - t + self.rest_len[s + 1]
+        rem = self.tend[s] - t + self.rest_len[s + 1]
         return rem * self.min_cpl
 
     def run(self, s_begin: int = 0, s_end: int | None = None, max_retries: int = 4, complete: bool = False,
@@ -263,7 +295,7 @@ class _Search:
         ``params.improve_nodes`` more nodes, and keeps the cheapest layout.
         """
         S = len(self.specs) if s_end is None else s_end
-        lens = [sp.length if s_begin <= k < S else 0.0 for k, sp in enumerate(self.specs)]
+        lens = [self.tend[k] - self.t0[k] if s_begin <= k < S else 0.0 for k in range(len(self.specs))]
         self.rest_len = np.concatenate([np.cumsum(lens[::-1])[::-1], [0.0]])
         n0 = self.nodes
         first_nodes = None
@@ -274,7 +306,7 @@ class _Search:
         self.best_cost = math.inf
         budget = self.params.max_nodes if budget is None else int(budget)
         stack: list[tuple] = []
-        s, t, J = s_begin, 0.0, 0.0
+        s, t, J = s_begin, self.t0[s_begin], 0.0
         if len(self.delta) < len(self.specs) + 1:
             self.delta = np.zeros(len(self.specs) + 1, dtype=int)
         self.beam = len(self.opts.ci) if complete else self.params.beam
@@ -308,7 +340,7 @@ class _Search:
                 Jn = J + float(c.cost[ci])
                 if self.best is not None:
                     nt = t + el - self.rules.overlap
-                    lb = Jn + (self._lower_bound(s, nt) if t + el < self.specs[s].length - 1e-9 else
+                    lb = Jn + (self._lower_bound(s, nt) if t + el < self.tend[s] - 1e-9 else
                                self.rest_len[s + 1] * self.min_cpl)
                     if lb >= self.best_cost - 1e-12:
                         i += 1
@@ -319,8 +351,9 @@ class _Search:
                     self.delta[s] = int(dl[i])
                 self.strips[s].append(_Placed(opt, t, el))
                 J = Jn
-                if t + el >= self.specs[s].length - 1e-9:
-                    s, t = s + 1, 0.0
+                if t + el >= self.tend[s] - 1e-9:
+                    s = s + 1
+                    t = self.t0[s] if s < len(self.specs) else 0.0
                     if s == S:
                         if J < self.best_cost - 1e-12:
                             self.best_cost = J
@@ -344,7 +377,7 @@ class _Search:
             if not stack:
                 break
             ps, pt, pidx, pell, pdl, pi, pJ = stack.pop()
-            if ps < s and s < S and ps >= s_begin:
+            if ps < s and s < S and ps >= s_begin and self.left[s] == [ps]:
                 # back-jump: slot k of strip s depends on slot k of strip s - 1 (its
                 # mid-point) and on the slots before it; later slots of s - 1 are innocent
                 if self.best is None:
@@ -396,7 +429,7 @@ class _Search:
                 if last:
                     okl = L >= pl.ell - 1e-9
                 else:
-                    mode = self.slot_mode(s, pl.t, int(self.delta[s])) if s > 0 else ("free", 0.0)
+                    mode = self.slot_mode(s, pl.t, int(self.delta[s])) if self.left[s] else ("free", 0.0)
                     trimmed = mode is not None and mode[0] == "stagger" and \
                         abs(pl.t + pl.ell - (mode[1] + rules.overlap / 2)) < 1e-9
                     okl = (L >= pl.ell - 1e-9) & (L <= pl.ell + rules.max_trim) if trimmed else np.abs(L - pl.ell) < 1e-9
@@ -426,8 +459,7 @@ class _Search:
         for k in range(keep, len(self.strips)):
             for pl in self.strips[k]:
                 self._use(int(self.opts.ci[pl.opt]), False)
-        self.specs = list(specs)
-        self.sarr = [_spec_arrays(sp) for sp in self.specs]
+        self._set_geometry(list(specs))
         self.strips = self.strips[:keep] + [[] for _ in self.specs[keep:]]
         self.delta = np.zeros(len(self.specs) + 1, dtype=int)
 
@@ -435,6 +467,10 @@ class _Search:
 def _placed_records(search: _Search) -> list[list[PlacedPiece]]:
     c, o, rules = search.cand, search.opts, search.rules
     joints = [[pl.t + pl.ell - rules.overlap / 2 for pl in strip[:-1]] for strip in search.strips]
+    # a split's transition joints are joints on the neighbouring strips' seams too
+    ends = [([sp.start] if sp.joined[0] else []) + ([sp.length] if sp.joined[1] else []) for sp in search.specs]
+    side_joints = [[sorted(j for k in nb for j in joints[k] + ends[k]) for nb in (search.left[s], search.right[s])]
+                   for s in range(len(search.specs))]
     out = []
     for s, strip in enumerate(search.strips):
         spec = search.specs[s]
@@ -455,8 +491,11 @@ def _placed_records(search: _Search) -> list[list[PlacedPiece]]:
             fe = min(pl.ell / L, 1.0)
             quad = (ll, lr, _lerp(lr, ur, fe), _lerp(ll, ul, fe))
             t0, t1 = pl.t, pl.t + pl.ell
-            fst = fold_stations(joints[s - 1] if s > 0 else [], joints[s + 1] if s + 1 < len(joints) else [],
-                                t0, t1, spec.seam_kinds[0] == "edge", spec.seam_kinds[1] == "edge")
+            # at a split's transition joint the piece's mesh ends on the split station
+            f0 = spec.start if k == 0 and spec.joined[0] else t0
+            f1 = spec.length if k == len(strip) - 1 and spec.joined[1] else t1
+            fst = fold_stations(side_joints[s][0], side_joints[s][1], f0, f1, spec.seam_kinds[0] == "edge",
+                                spec.seam_kinds[1] == "edge")
             lines = []
             for tl, tr in fst:
                 pa = _lerp(ll, ul, (tl - t0) / L)
@@ -516,6 +555,29 @@ def _deficit(specs, cand: Candidates, rules: Rules, fail) -> str:
     return "; ".join(parts)
 
 
+def _plans(configs: list[tuple[int, int]], params: GroupingParams) -> list[tuple[int, int, tuple | None]]:
+    """Per corrugation, what the search tries in order: ``(branches, lanes, split)``.
+
+    The whole-length configurations in order (lanes before branching, since lanes keep the
+    depth), and with ``params.split_at`` after the unbranched ones the splits at a station:
+    the corrugation built with one lane count up to span parameter ``a`` and another from
+    there onward (wide pieces where they fit, narrow ones where the stock forces it, in
+    either direction), at each ``a`` of ``split_at`` in turn.  A split keeps the branch
+    count, so the depth is continuous across its transition joint.
+    """
+    out: list[tuple[int, int, tuple | None]] = []
+    for k, m in configs:
+        out.append((k, m, None))
+        if k == 1 and m == max(mm for kk, mm in configs if kk == 1):
+            lanes = sorted({mm for kk, mm in configs if kk == 1})
+            for a in params.split_at:
+                for m1 in lanes:
+                    for m2 in lanes:
+                        if m1 != m2 and 0.0 < float(a) < 1.0:
+                            out.append((1, m1, (float(a), 1, m2)))
+    return out
+
+
 def _range_of(specs: list[StripSpec], c: int) -> tuple[int, int]:
     """``[begin, end)``: the strips that corrugation ``c`` (before branching) became."""
     ks = [k for k, sp in enumerate(specs) if sp.parent == c]
@@ -529,7 +591,8 @@ def _widths_available(se: _Search, begin: int, end: int, need: int = 2) -> bool:
     av = se.avail()[o.ci]
     for s in range(begin, end):
         st, half2, hh = se.sarr[s]
-        ts = np.linspace(0.0, se.specs[s].length * 0.95, max(2, int(se.specs[s].length / 0.2)))
+        t0, t1 = se.t0[s], se.tend[s]
+        ts = np.linspace(t0, t0 + (t1 - t0) * 0.95, max(2, int((t1 - t0) / 0.2)))
         r = np.sqrt(np.interp(ts, st, half2)[:, None] + (np.interp(ts, st, hh)[:, None] * o.f[None, :]) ** 2)
         d = o.w0[None, :] - r
         fit = (d >= -rules.tol_w) & (d <= rules.width_trim) & av[None, :]
@@ -587,6 +650,8 @@ def _group_once(scene: DesignScene, pieces: Sequence[Piece], classifications: Se
     # narrower strips), then branched (shallower); (2, 1) needs the widths of (1, 2) but only
     # half the depth, so branching is the fallback for what lanes cannot fill
     configs = [(k, m) for k in range(1, max(1, params.max_branch) + 1) for m in range(1, max(1, params.max_lanes) + 1)]
+    plans = _plans(configs, params)
+    splits: list = [None] * n
     specs = strips_for(scene, an, branching, rules.tol_l, lanes)
     se = _Search(specs, cand, rules, params)
     se.improve_budget = max(1, params.improve_nodes // max(n, 1))
@@ -594,20 +659,21 @@ def _group_once(scene: DesignScene, pieces: Sequence[Piece], classifications: Se
     for c in range(n):
         failed: set[int] = set()
         done = False
-        for ci, (branching[c], lanes[c]) in enumerate(configs):
+        for branching[c], lanes[c], splits[c] in plans:
             # k branches of m lanes each give the same strips, widths and rises as k' x m'
             # with k m = k' m' (the (2, 1) flank quarters are the (1, 2) lanes): a product
             # that failed fails again
-            if branching[c] * lanes[c] in failed:
+            if splits[c] is None and branching[c] * lanes[c] in failed:
                 continue
             attempts += 1
-            specs = strips_for(scene, an, branching, rules.tol_l, lanes)
+            specs = strips_for(scene, an, branching, rules.tol_l, lanes, splits)
             begin, end = _range_of(specs, c)
             se.set_specs(specs, begin)
             if _widths_available(se, begin, end) and se.run(begin, end):
                 done = True
                 break
-            failed.add(branching[c] * lanes[c])
+            if splits[c] is None:
+                failed.add(branching[c] * lanes[c])
             if _DEBUG:
                 print("attempt", attempts, "fail", se.fail, "branching", branching, "lanes", lanes, "nodes", se.nodes)
         if not done and params.complete:
@@ -615,6 +681,7 @@ def _group_once(scene: DesignScene, pieces: Sequence[Piece], classifications: Se
             # backtracking on each configuration that passes the width screen, in the same
             # order, sharing one node budget
             left = params.max_nodes
+            splits[c] = None
             for branching[c], lanes[c] in configs:
                 if left <= 0:
                     break
@@ -630,9 +697,11 @@ def _group_once(scene: DesignScene, pieces: Sequence[Piece], classifications: Se
                     break
                 left -= se.nodes - n0
         if not done:
+            splits[c] = None
             raise DesignInfeasible(
-                f"scene {scene.name}: corrugation {c} cannot be filled even branched {branching[c]}x with "
-                f"{lanes[c]} lanes per flank ({attempts} attempts, {se.nodes} nodes): "
+                f"scene {scene.name}: corrugation {c} cannot be filled with up to {configs[-1][0]} branches of "
+                f"{configs[-1][1]} lanes per flank{' or split at a station' if params.split_at else ''} "
+                f"({attempts} attempts, {se.nodes} nodes): "
                 + _deficit(specs, cand, rules, se.fail))
     nodes, backtracks = se.nodes, se.backtracks
     strips = _placed_records(se)
@@ -651,6 +720,7 @@ def _group_once(scene: DesignScene, pieces: Sequence[Piece], classifications: Se
     cost = layout_cost(layout, cand)
     built = [float(sp.depths[0]) for sp in specs]
     stats = {"nodes": nodes, "backtracks": backtracks, "attempts": attempts, "branching": branching, "lanes": lanes,
+             "splits": [list(x) if x else None for x in splits],
              "built_support_depth": max(built), "built_support_depth_min": min(built),
              "first_nodes": se.first_nodes, "seconds": round(time.perf_counter() - t0, 4),
              "pieces_used": len(used_keys), "support_depth": an.support_depth,

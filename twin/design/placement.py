@@ -296,19 +296,21 @@ def _spec_arrays(spec: StripSpec) -> _SpecArrays:
 
 
 def slot_options(opts: _Options, spec: StripSpec, sarr, t: float, mode: str, target: float,
-                 rules: Rules, avail: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                 rules: Rules, avail: np.ndarray, end: float | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Options that fit the slot starting at ``t``: indices into ``opts`` and placed lengths.
 
     ``mode`` is ``"free"`` (no left neighbour: own length, or the last piece), ``"stagger"``
     (the lap centre at ``target``, the neighbour's mid-point, within ``tol_l`` below it, or
-    trimmed onto it) or ``"last"`` (reach the strip end).  ``avail``: bool per candidate.
+    trimmed onto it) or ``"last"`` (reach the strip end).  ``avail``: bool per candidate;
+    ``end``: where the strip's last piece ends (default ``spec.length``; a split's
+    transition joint adds half the overlap).
     """
-    idx, ell, _, _ = _slot_options(opts, spec, sarr, t, mode, target, rules, avail)
+    idx, ell, _, _ = _slot_options(opts, spec, sarr, t, mode, target, rules, avail, end)
     return idx, ell
 
 
 def _slot_options(opts: _Options, spec: StripSpec, sarr, t: float, mode: str, target: float,
-                  rules: Rules, avail: np.ndarray):
+                  rules: Rules, avail: np.ndarray, end: float | None = None):
     """:func:`slot_options` plus the required widths at both placed ends of each option."""
     st, half2, hh = sarr
     h2_0, h_0 = sarr.at(t) if isinstance(sarr, _SpecArrays) else (float(np.interp(t, st, half2)),
@@ -339,7 +341,7 @@ def _slot_options(opts: _Options, spec: StripSpec, sarr, t: float, mode: str, ta
         ok &= ~((np.abs(a) > rules.tol_l / 2) & (np.sign(a) != -spec.long_side))
     idx, f, r0 = idx[ok], f[ok], r0[ok]
     L = opts.L[idx]
-    Ls = spec.length
+    Ls = spec.length if end is None else end
     if mode == "last":
         ok = t + L >= Ls
         ell = np.full(L.shape, Ls - t)
@@ -409,15 +411,21 @@ def check_layout(layout: Layout, rules: Rules, cand: Candidates, slop: float = 1
             seen.setdefault(p.piece_id, p.key)
         else:
             seen[p.piece_id + "#1/2"] = seen[p.piece_id + "#2/2"] = p.key
+    from twin.design.analysis import neighbours
+
+    lefts, _ = neighbours(layout.specs)
+    half = rules.overlap / 2
     for s, (row, spec) in enumerate(zip(layout.strips, layout.specs)):
         if not row:
             errs.append(f"strip {s} is empty")
             continue
-        if abs(row[0].start) > slop:
-            errs.append(f"strip {s} does not start at 0")
+        t0 = spec.start - half if spec.joined[0] else spec.start
+        t1 = spec.length + half if spec.joined[1] else spec.length
+        if abs(row[0].start - t0) > slop:
+            errs.append(f"strip {s} does not start at {t0:.3f}")
         end = row[-1].start + row[-1].length
-        if end < spec.length - 1e-6 - slop:
-            errs.append(f"strip {s} ends at {end:.3f} < {spec.length:.3f}")
+        if end < t1 - 1e-6 - slop:
+            errs.append(f"strip {s} ends at {end:.3f} < {t1:.3f}")
         for a, b in zip(row, row[1:]):
             if abs(b.start - (a.start + a.length - rules.overlap)) > 1e-6 + slop:
                 errs.append(f"strip {s}: gap/overlap error between {a.key} and {b.key}")
@@ -425,10 +433,11 @@ def check_layout(layout: Layout, rules: Rules, cand: Candidates, slop: float = 1
             for w, r in zip(p.widths, p.required_widths):
                 if not -rules.tol_w - slop <= w - r <= rules.width_trim + slop:
                     errs.append(f"{p.key}: width {w:.3f} vs required {r:.3f} beyond tolerance")
-        if s > 0:
-            left = layout.strips[s - 1]
+        if lefts[s]:
+            left = [p for j in lefts[s] for p in layout.strips[j]]
+            kb = 0 if t0 <= 0 else sum(1 for p in left if p.start + p.length / 2 <= t0 + 1e-9)
             best: list[str] | None = None
-            for delta in (0, 1):  # the first slot chooses the offset against the neighbour
+            for delta in (kb, kb + 1):  # the first slot chooses the offset against the neighbour
                 e: list[str] = []
                 for k, p in enumerate(row[:-1]):
                     if k + delta >= len(left):

@@ -203,6 +203,11 @@ class GroupingParams(Record):
         complete: when the ranked search (beam, back-jump and per-strip limits) finds no
             layout, search once more with complete backtracking (every fitting option at
             every slot) within ``max_nodes`` before reporting the strips infeasible.
+        split_at: span parameters (0 < a < 1) where a corrugation that no whole-length
+            lane count fills may change its lane count (split at a station: one flank
+            strip before, several narrower ones after, or the reverse; the transition is a
+            lapped joint across the corrugation).  Empty (the default): no splits — the mesh
+            graph does not take split layouts yet.
     """
 
     SCHEMA = "twin.grouping_params/1"
@@ -235,6 +240,7 @@ class GroupingParams(Record):
     restart: int = 0
     width_trim: float = 0.08
     complete: bool = True
+    split_at: tuple[float, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -261,6 +267,12 @@ class StripSpec(Record):
         lanes: how many lanes (strips side by side, ``"flat"`` seams between them) build
             the flank; ``widths`` are one lane's (the flank width / ``lanes``), ``depths``
             stay the whole corrugation's.
+        start: station where the strip begins (m); ``length`` is where it ends.  Both are 0
+            and the guide-curve length except for a corrugation split at a station (its
+            strips before the split end there, those after it begin there); ``stations``,
+            ``widths`` and ``depths`` always cover the whole guide curve.
+        joined: ``(at start, at end)``: that end of the strip is a split's transition
+            joint (the pieces on both sides lap across it, lap centred on the station).
     """
 
     SCHEMA = "twin.strip_spec/1"
@@ -279,6 +291,8 @@ class StripSpec(Record):
     reference_stiffness: float = 2.0e8
     lane: int = 0
     lanes: int = 1
+    start: float = 0.0
+    joined: tuple[bool, bool] = (False, False)
 
 
 @dataclass(frozen=True)
