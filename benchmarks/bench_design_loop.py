@@ -141,6 +141,9 @@ def small_run(scene_path: str, pop: int, gen: int, workers: int, seed: int = 0, 
         n = len(cands)
         feasible = sum(c.feasible for c in cands)
         worker_wall = sum(c.seconds for c in cands)
+        # a repeated design points at the files of the candidate that first evaluated it
+        repeats = sum(1 for c in cands if c.files.get("structure")
+                      and Path(c.files["structure"]).parent.name != f"p0g{c.gen:03d}i{c.idx:03d}")
         files_mb = sum(f.stat().st_size for f in (tmp / "run" / "solutions").rglob("*") if f.is_file()) / 1e6
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
@@ -150,6 +153,7 @@ def small_run(scene_path: str, pop: int, gen: int, workers: int, seed: int = 0, 
         pstats.Stats(prof, stream=sys.stderr).sort_stats("cumulative").print_stats(40)
     return {"evaluated": n, "feasible": feasible, "wall_s": wall, "cpu_s": cpu, "per_eval_wall_s": wall / n,
             "per_eval_cpu_s": cpu / n, "eval_wall_sum_s": worker_wall, "report_s": report, "files_mb": files_mb,
+            "repeated": repeats,
             "workers": workers}
 
 
@@ -198,7 +202,8 @@ def main() -> None:
     if r is None:
         return
     rb = (base or {}).get("run") or {}
-    print(f"run pop {a.pop} x gen {a.gen}, {r['workers']} workers: {r['evaluated']} evaluated ({r['feasible']} feasible)")
+    print(f"run pop {a.pop} x gen {a.gen}, {r['workers']} workers: {r['evaluated']} evaluated ({r['feasible']} feasible, "
+          f"{r.get('repeated', 0)} repeated designs taken from the run's index)")
     for k, label in (("wall_s", "wall s"), ("cpu_s", "CPU s (driver + workers)"), ("per_eval_wall_s", "wall s per candidate"),
                      ("per_eval_cpu_s", "CPU s per candidate"), ("report_s", "report s"), ("files_mb", "solution files MB")):
         old = rb.get(k)

@@ -54,37 +54,73 @@ def test_a_scene_without_stock_is_refused_naming_it(tmp_path):
         DesignInputs(p)
 
 
-def test_evaluator_results_do_not_depend_on_the_caches(tmp_path):
-    """Cold (every per-process table rebuilt) and warm evaluations of the same genomes agree exactly."""
+def _evaluate_all(ev, X, root):
+    out = []
+    for i, x in enumerate(X):
+        try:
+            c = ev(x, root / f"c{i}")
+            out.append((c.feasible, c.objectives, c.constraints, c.reason))
+        except TwinError as exc:
+            out.append(f"{type(exc).__name__}: {exc}")
+    return out
+
+
+def _clear_caches():
     import twin.design.genome as gm
     import twin.design.meshgraph as mg
     from twin.design.optimize import evaluator as E
 
+    E._CACHE.clear(), E._SEEN.clear(), mg._SURF.clear(), gm._KEYS.clear()
+
+
+def test_evaluator_results_do_not_depend_on_the_caches(tmp_path):
+    """Cold (every per-process table rebuilt) and warm evaluations of the same genomes agree
+    exactly, in a fresh run directory each time (no repeated-design index to find)."""
+    from twin.design.optimize import evaluator as E
+
     ev = E.DesignEvaluator(str(ARCH), seed=0, formfind_seconds=30.0)
     X = np.random.default_rng(7).random((2, N_GENES))
-
-    def evaluate_all(tag):
-        out = []
-        for i, x in enumerate(X):
-            try:
-                c = ev(x, tmp_path / f"{tag}{i}")
-                out.append((c.feasible, c.objectives, c.constraints))
-            except TwinError as exc:
-                out.append(str(exc))
-        return out
-
-    def cold(tag):
-        E._CACHE.clear(), mg._SURF.clear(), gm._KEYS.clear()
-        return evaluate_all(tag)
-
-    first = cold("a")
+    _clear_caches()
+    first = _evaluate_all(ev, X, tmp_path / "a")
     assert any(not isinstance(r, str) for r in first)
-    assert evaluate_all("w") == first  # caches kept
-    assert cold("c") == first  # rebuilt
-    d = tmp_path / "w0"
-    if (d / "layout.json").exists():
-        assert {f.name for f in d.iterdir()} == {"layout.json", "meshgraph.json", "formfound.json",
-                                                 "structure.json", "params.json"}
+    E._SEEN.clear()
+    assert _evaluate_all(ev, X, tmp_path / "b") == first  # tables kept
+    _clear_caches()
+    assert _evaluate_all(ev, X, tmp_path / "c") == first  # rebuilt
+    d = next(p for p in (tmp_path / "c").iterdir() if p.name != ".designs")
+    assert {f.name for f in d.iterdir()} == {"layout.json", "meshgraph.json", "formfound.json",
+                                             "structure.json", "params.json"}
+
+
+def test_a_repeated_design_is_evaluated_once_per_run(tmp_path):
+    """Two genomes that give the same layout: the second takes the first's result and files
+    (in this process, and in another worker through the run's index), and evaluating the
+    design afresh gives the same numbers."""
+    from twin.design.optimize import evaluator as E
+
+    ev = E.DesignEvaluator(str(ARCH), seed=0, formfind_seconds=30.0)
+    rng = np.random.default_rng(11)
+    for _ in range(8):
+        x = rng.random(N_GENES)
+        try:
+            a = ev(x, tmp_path / "run" / "c0")
+            break
+        except TwinError:
+            continue
+    else:
+        pytest.fail("no arch genome the grouping could fill")
+    y = x.copy()
+    y[0] += 1e-12  # another genome, the same design (width tolerance changes by 4e-14 m)
+    b = ev(y, tmp_path / "run" / "c1")
+    assert b.genome != a.genome and b.objectives == a.objectives and b.constraints == a.constraints
+    assert b.files == a.files and not (tmp_path / "run" / "c1").exists()
+    assert b.seconds < a.seconds
+    E._SEEN.clear()  # another worker: it finds the design in the run's index
+    y[0] += 1e-12
+    c = ev(y, tmp_path / "run" / "c2")
+    assert c.files == a.files and c.objectives == a.objectives
+    fresh = ev(y, tmp_path / "other" / "c0")  # another run directory: evaluated again, same numbers
+    assert fresh.files["structure"] != a.files["structure"] and fresh.objectives == a.objectives
 
 
 def test_write_json_fast_matches_the_careful_writer(tmp_path):

@@ -16,14 +16,18 @@ from pathlib import Path
 import numpy as np
 
 from twin.design.evaluate import CONSTRAINTS, OBJECTIVES, deflection_limit, evaluate
+from twin.design.formfind.bridge import form_find_graph
 from twin.design.genome import N_GENES, decode
 from twin.design.optimize.archive import Candidate
 from twin.records import write_json_atomic
 
-__all__ = ["DesignEvaluator", "supports_of", "inputs_for", "run_candidate", "refine_solution", "write_json_fast"]
+__all__ = ["DesignEvaluator", "supports_of", "inputs_for", "run_candidate", "refine_solution", "write_json_fast", "design_key"]
 
 #: per process: (scene path, stock, seed) → (DesignInputs, deflection limit)
 _CACHE: dict[tuple, tuple] = {}
+#: per process: (run's solutions dir, evaluator settings, design key) → its result
+#: (``{"files", "ev"}`` or ``{"reason"}``)
+_SEEN: dict[tuple, dict] = {}
 
 
 def write_json_fast(path: Path, data) -> Path:
@@ -114,20 +118,81 @@ class DesignEvaluator:
         inp, limit = self.context()
         params = decode(x, inp.pieces, seed=self.seed)
         t0 = time.perf_counter()
-        layout, graph, ff, supports = run_candidate(inp, params, self.formfind_seconds)
-        ev = evaluate(inp.scene, inp.by_id, layout, ff, limit=limit, supports=supports)
+        layout, graph = inp.layout(params)
+        graph_d = graph.to_dict()
+        key = design_key(graph_d, layout.unused)
+        seen = self._seen(key, Path(workdir))
+        if seen is not None:  # the same design as an earlier candidate: its result, no physics again
+            return self._candidate(x, seen, time.perf_counter() - t0)
+        try:
+            ff, _ = form_find_graph(graph, inp.scene, mode="fast", max_iter=600, max_seconds=self.formfind_seconds)
+            ev = evaluate(inp.scene, inp.by_id, layout, ff, limit=limit, supports=list(ff.supports) or list(ff.anchors))
+        except Exception as exc:  # recorded for the design's repeats, then handled as any failure
+            self._remember(key, Path(workdir), {"reason": f"{type(exc).__name__}: {exc}"})
+            raise
         t2 = time.perf_counter()
         files = {}
         if self.write_files:
             wd = Path(workdir)
-            for name, data in (("layout", layout.to_dict()), ("meshgraph", graph.to_dict()),
+            for name, data in (("layout", layout.to_dict()), ("meshgraph", graph_d),
                                ("formfound", ff.to_dict()), ("structure", ev), ("params", params.to_dict())):
                 files[name] = str(write_json_fast(wd / f"{name}.json", data))
-        return Candidate(genome=[float(v) for v in x], objectives=ev["objectives"], constraints=ev["constraints"],
-                         feasible=bool(ev["feasible"]), files=files,
+        self._remember(key, Path(workdir), {"files": files, "ev": ev})
+        return self._candidate(x, {"files": files, "ev": ev}, t2 - t0)
+
+    def _candidate(self, x, res: dict, seconds: float) -> Candidate:
+        genome = [float(v) for v in x]
+        if "reason" in res:  # what _safe_eval makes of the failure
+            return Candidate(genome, {k: float("inf") for k in self.objectives},
+                             {k: float("inf") for k in self.constraints}, False, reason=res["reason"], seconds=seconds)
+        ev = res["ev"]
+        return Candidate(genome=genome, objectives=dict(ev["objectives"]), constraints=dict(ev["constraints"]),
+                         feasible=bool(ev["feasible"]), files=dict(res["files"]),
                          reason="" if ev["feasible"] else "constraints: " + ", ".join(
                              k for k, v in ev["constraints"].items() if v > 0),
-                         seconds=t2 - t0)
+                         seconds=seconds)
+
+    # -- repeated designs -------------------------------------------------------------
+    # Different genomes often give the same layout (the grouping is discrete), and
+    # form-finding and FE are deterministic functions of the mesh graph, so a design is
+    # evaluated once per run: this process remembers it, and other workers find it in
+    # ``<solutions>/.designs/<key>.json`` (written after the design's files).
+    def _memo_key(self, key: str, workdir: Path) -> tuple:
+        return (str(workdir.parent), self.scene_path, self.stock, self.seed, self.formfind_seconds, key)
+
+    def _seen(self, key: str, workdir: Path) -> dict | None:
+        hit = _SEEN.get(self._memo_key(key, workdir))
+        if hit is None and self.write_files:
+            p = workdir.parent / ".designs" / f"{key}.json"
+            if p.exists():
+                import json
+
+                try:
+                    hit = json.loads(p.read_text())
+                    if "files" in hit:
+                        hit["ev"] = json.loads(Path(hit["files"]["structure"]).read_text())
+                except (OSError, ValueError, KeyError):
+                    return None
+        if hit is not None and "files" in hit and not all(Path(f).exists() for f in hit["files"].values()):
+            return None
+        return hit
+
+    def _remember(self, key: str, workdir: Path, res: dict) -> None:
+        if len(_SEEN) > 4096:
+            _SEEN.clear()
+        _SEEN[self._memo_key(key, workdir)] = res
+        if self.write_files:
+            write_json_fast(workdir.parent / ".designs" / f"{key}.json", {k: v for k, v in res.items() if k != "ev"})
+
+
+def design_key(graph_dict: dict, unused) -> str:
+    """What a candidate's evaluation depends on beyond the scene and stock: its mesh graph
+    (which fixes the form-finding) and the unused stock (waste)."""
+    import hashlib
+    import json
+
+    text = json.dumps([graph_dict, sorted(unused)], separators=(",", ":"), default=str)
+    return hashlib.sha1(text.encode()).hexdigest()
 
 
 def refine_solution(sol_dir: Path, scene_path: str, stock: str | None = None, seed: int = 0,
