@@ -47,15 +47,13 @@ class DynamicRelaxationSolver:
         ke_prev = 0.0
         it = 0
         converged = False
-        p = s.project(x)
-        b = s.rhs(p)
-        E = s.energy(x, p, b)
-        mv = float(np.abs(s.move(x, b)).max()) if F.size else 0.0
+        p, b, KP, E = s.state(x)
+        mv = float(np.abs(s.move_of(KP, b)).max()) if F.size else 0.0
         hist = [(0, E, mv)]
         energies = [E]
         while it < stop.max_iter:
             it += 1
-            force = (b - s.K @ x)[F]
+            force = (b - KP)[F]
             v += force / self.mass
             ke = float(np.einsum("nd,nd,n->", v, v, self.mass[:, 0]))
             if ke < ke_prev:  # kinetic-energy peak passed: stop all particles
@@ -63,10 +61,8 @@ class DynamicRelaxationSolver:
                 ke = 0.0
             ke_prev = ke
             x[F] += v
-            p = s.project(x)
-            b = s.rhs(p)
-            mv = float(np.abs(s.move(x, b)).max()) if F.size else 0.0
-            E = s.energy(x, p, b)
+            p, b, KP, E = s.state(x)  # goal forces, Jacobi move and energy share one K x
+            mv = float(np.abs(s.move_of(KP, b)).max()) if F.size else 0.0
             energies.append(E)
             if it % 10 == 0:
                 hist.append((it, E, mv))
@@ -75,6 +71,5 @@ class DynamicRelaxationSolver:
                 break
             if stop.max_seconds is not None and it % 20 == 0 and time.perf_counter() - t0 > stop.max_seconds:
                 break
-        E = s.energy(x, p, b)
         return SolveResult(P=x, iterations=it, converged=converged, seconds=time.perf_counter() - t0,
                            energy=E, max_move=mv, history=hist, factorisations=0)

@@ -97,6 +97,33 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
+_JIT: dict = {}
+
+
+def jit():
+    """The compiled projections (:mod:`.kernels`), or ``None`` where numba is missing, off
+    (``TWIN_FORMFIND_JIT=0``) or switched off by :func:`set_jit`: then numpy does them."""
+    if "k" not in _JIT:
+        try:
+            from twin.design.formfind import kernels
+
+            _JIT["k"] = kernels if kernels.ENABLED else None
+        except ImportError:  # pragma: no cover - numba is a dependency
+            _JIT["k"] = None
+    return _JIT["k"]
+
+
+def set_jit(enabled: bool) -> None:
+    """Use the compiled projections (``True``, where available) or the numpy reference."""
+    _JIT.clear()
+    if not enabled:
+        _JIT["k"] = None
+
+
+def _c(P: np.ndarray) -> np.ndarray:
+    return np.ascontiguousarray(P, dtype=float)
+
+
 def sym3_eigvec(C: np.ndarray, which: str) -> np.ndarray:
     """Unit eigenvector of the smallest (``"min"``) or largest (``"max"``) eigenvalue of
     symmetric 3×3 matrices ``C`` (g, 3, 3), closed form (trigonometric eigenvalues, Smith
@@ -266,6 +293,9 @@ class Planarity(GoalGroup):
     """The ``k`` vertices of a face lie in their least-squares plane (centred differential)."""
 
     def project(self, P: np.ndarray) -> np.ndarray:
+        K = jit()
+        if K is not None:
+            return K.planarity(_c(P), self.idx)
         X = P[self.idx]
         C = X - X.mean(axis=1, keepdims=True)  # (g, k, 3) centred
         n = sym3_eigvec(np.matmul(C.transpose(0, 2, 1), C), "min")  # plane normal
@@ -289,18 +319,29 @@ class Isometry(GoalGroup):
         return A
 
     def project(self, P: np.ndarray) -> np.ndarray:
-        k = self.idx.shape[1] // 2
-        X = P[self.idx[:, :k]]
-        U = P[self.idx[:, k:], :2]
-        CX = X - X.mean(axis=1, keepdims=True)
-        CU = U - U.mean(axis=1, keepdims=True)
-        M = np.matmul(CX.transpose(0, 2, 1), CU)  # (g, 3, 2)
-        R = _polar32(M)  # (g, 3, 2), orthonormal columns
-        Uc = 0.5 * (CU + np.matmul(CX, R))
-        out = np.zeros((len(X), 2 * k, 3))
-        out[:, :k, :] = np.matmul(Uc, R.transpose(0, 2, 1))
-        out[:, k:, :2] = Uc
+        K = jit()
+        if K is None:
+            return _isometry(P, self.idx)
+        out, bad = K.isometry(_c(P), self.idx)
+        if bad.any():  # near rank-deficient: the SVD path
+            out[bad] = _isometry(P, self.idx[bad])
         return out
+
+
+def _isometry(P: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """The numpy :meth:`Isometry.project` of members ``idx`` (g, 2k)."""
+    k = idx.shape[1] // 2
+    X = P[idx[:, :k]]
+    U = P[idx[:, k:], :2]
+    CX = X - X.mean(axis=1, keepdims=True)
+    CU = U - U.mean(axis=1, keepdims=True)
+    M = np.matmul(CX.transpose(0, 2, 1), CU)  # (g, 3, 2)
+    R = _polar32(M)  # (g, 3, 2), orthonormal columns
+    Uc = 0.5 * (CU + np.matmul(CX, R))
+    out = np.zeros((len(X), 2 * k, 3))
+    out[:, :k, :] = np.matmul(Uc, R.transpose(0, 2, 1))
+    out[:, k:, :2] = Uc
+    return out
 
 
 def _polar32(M: np.ndarray) -> np.ndarray:
@@ -372,6 +413,10 @@ class FoldAngle(GoalGroup):
         return self.angle
 
     def project(self, P: np.ndarray) -> np.ndarray:
+        K = jit()
+        if K is not None:
+            ineq = isinstance(self, MountainValley)
+            return K.fold(_c(P), self.idx, self.angle, self.sign if ineq else self.angle, ineq)
         X = P[self.idx]
         xi, xj, xa, xb = X[:, 0], X[:, 1], X[:, 2], X[:, 3]
         theta = signed_fold_angle(xi, xj, xa, xb)
@@ -408,6 +453,9 @@ class Straightness(GoalGroup):
     """Three consecutive polyline points ``(a, b, c)`` lie on one line (180° at ``b``)."""
 
     def project(self, P: np.ndarray) -> np.ndarray:
+        K = jit()
+        if K is not None:
+            return K.straightness(_c(P), self.idx)
         X = P[self.idx]
         C = X - X.mean(axis=1, keepdims=True)  # (g, 3, 3) centred
         d = sym3_eigvec(np.matmul(C.transpose(0, 2, 1), C), "max")  # line direction

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from twin.design.formfind.goals import Closeness, GoalGroup, centring
+from twin.design.formfind.goals import Closeness, GoalGroup, _c, centring, jit
 
 __all__ = ["Regions", "InsideRegion", "Usage", "FlapInside", "EdgeMatch", "LineRatio"]
 
@@ -68,6 +68,9 @@ class Regions:
 
     def contains(self, q: np.ndarray, region: np.ndarray) -> np.ndarray:
         """Even-odd test of points ``q`` (n, 2) in regions ``region`` (n,) → bool (n,)."""
+        K = jit()
+        if K is not None:
+            return K.contains(_c(q), np.asarray(region, dtype=np.int64), self.a, self.b)
         ax, ay, by, slope = self._edges(region)
         y = q[:, None, 1]
         x = q[:, None, 0]
@@ -109,6 +112,9 @@ class InsideRegion(GoalGroup):
         return np.eye(k)
 
     def project(self, P: np.ndarray) -> np.ndarray:
+        K = jit()
+        if K is not None:
+            return K.inside(_c(P), self.idx, np.asarray(self.region, dtype=np.int64), self.regions.a, self.regions.b)
         q = P[self.idx[:, 0], :2]
         inside = self.regions.contains(q, self.region)
         out = np.zeros((self.size, 1, 3))
@@ -165,6 +171,9 @@ class FlapInside(GoalGroup):
         return a + d * n + c * t, b + d * n - c * t
 
     def project(self, P: np.ndarray) -> np.ndarray:
+        K = jit()
+        if K is not None:
+            return K.flap(_c(P), self.idx, np.asarray(self.region, dtype=np.int64), self.width, self.side, self.regions.a, self.regions.b)
         a, b = P[self.idx[:, 0], :2], P[self.idx[:, 1], :2]
         out = np.zeros((self.size, 2, 3))
         for col, f in enumerate(self.corners(a, b)):
@@ -188,6 +197,9 @@ class EdgeMatch(GoalGroup):
         return A
 
     def project(self, P: np.ndarray) -> np.ndarray:
+        K = jit()
+        if K is not None:
+            return K.edge_match(_c(P), self.idx)
         D = self.apply(P)  # (g, 4, 3): ±half edge vectors
         la = 2.0 * np.linalg.norm(D[:, 0], axis=1)
         lb = 2.0 * np.linalg.norm(D[:, 2], axis=1)

@@ -212,17 +212,13 @@ class ProjectiveSolver:
         x = np.array(P0, dtype=float, copy=True)
         if F.size == 0 or self._lu is None:
             return SolveResult(P=x, iterations=0, converged=True, seconds=0.0, energy=0.0, max_move=0.0)
-        KFC_xc = s.K_FC @ x[s.fixed] if s.K_FC is not None else 0.0
-
         def evaluate(xx: np.ndarray):
-            p = s.project(xx)
-            b = s.rhs(p)
-            E = s.energy(xx, p, b)
-            g = (s.K_FF @ xx[F]) + KFC_xc - b[F]  # half the gradient on the free points
-            return E, g, b
+            _, b, KP, E = s.state(xx)
+            g = (KP - b)[F]  # half the gradient on the free points
+            return E, g, b, KP
 
-        E, g, b = evaluate(x)
-        mv = float(np.abs(s.move(x, b)).max())
+        E, g, b, KP = evaluate(x)
+        mv = float(np.abs(s.move_of(KP, b)).max())
         hist = [(0, E, mv)]
         energies = [E]
         S: list[np.ndarray] = []
@@ -255,7 +251,7 @@ class ProjectiveSolver:
             while True:
                 xn = x.copy()
                 xn[F] = x[F] + step * d
-                En, gn, bn = evaluate(xn)
+                En, gn, bn, KPn = evaluate(xn)
                 if En <= E + 1e-4 * 2.0 * step * gd or step < 1e-4:
                     break
                 step *= 0.5
@@ -267,8 +263,8 @@ class ProjectiveSolver:
                 if len(S) > m:
                     S.pop(0)
                     Y.pop(0)
-            x, E, g, b = xn, En, gn, bn
-            mv = float(np.abs(s.move(x, b)).max())
+            x, E, g, b, KP = xn, En, gn, bn, KPn
+            mv = float(np.abs(s.move_of(KP, b)).max())
             hist.append((it, E, mv))
             energies.append(E)
             if stop.done(it, mv, energies, x):

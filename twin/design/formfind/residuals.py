@@ -37,8 +37,14 @@ def planarity(P: np.ndarray, faces) -> np.ndarray:
     by_k: dict[int, list[int]] = {}
     for fi, f in enumerate(faces):
         by_k.setdefault(len(f), []).append(fi)
+    from twin.design.formfind.goals import jit
+
+    K = jit()
     for k, fis in by_k.items():
         if k <= 3:
+            continue
+        if K is not None:
+            out[fis] = K.planarity_max(np.ascontiguousarray(P, dtype=float), np.array([faces[fi] for fi in fis]))
             continue
         X = P[np.array([faces[fi] for fi in fis])]
         C = X - X.mean(axis=1, keepdims=True)
@@ -99,20 +105,24 @@ def fast_check(built: Built, P: np.ndarray) -> np.ndarray:
     """Vectorised boundary test: per piece, are all its pattern points and flap corners inside
     its stock outline?  → bool (pieces,).  Exact for convex outlines; :func:`residuals`
     makes the exact polygon test."""
-    pts = np.arange(built.n3, len(P))
-    pc = np.zeros(len(pts), dtype=np.int64)
-    for k, pp in enumerate(built.piece_points):
-        pc[np.asarray(pp) - built.n3] = k
+    idx = getattr(built, "_fast_idx", None)
+    if idx is None:  # gathered once per build: the stop test asks every few iterations
+        pts = np.arange(built.n3, len(built.P0))
+        pc = np.zeros(len(pts), dtype=np.int64)
+        for k, pp in enumerate(built.piece_points):
+            pc[np.asarray(pp) - built.n3] = k
+        fl = [(a, b, w, sd, k) for k, lst in enumerate(built.flap_edges) for (a, b, w, sd) in lst]
+        idx = (pts, pc, np.array([f[0] for f in fl], dtype=np.int64), np.array([f[1] for f in fl], dtype=np.int64),
+               np.array([f[2] for f in fl], dtype=float), np.array([f[3] for f in fl], dtype=float),
+               np.array([f[4] for f in fl], dtype=np.int64))
+        built._fast_idx = idx
+    pts, pc, ia, ib, w, sd, owner = idx
     ok = np.ones(len(built.piece_points), dtype=bool)
     bad = ~built.check_regions.contains(P[pts, :2], pc)
     ok[np.unique(pc[bad])] = False
-    fl = [(a, b, w, sd, k) for k, lst in enumerate(built.flap_edges) for (a, b, w, sd) in lst]
-    if fl:
-        a = P[[f[0] for f in fl], :2]
-        b = P[[f[1] for f in fl], :2]
-        w = np.array([f[2] for f in fl])
-        sd = np.array([f[3] for f in fl])
-        owner = np.array([f[4] for f in fl])
+    if len(ia):
+        a = P[ia, :2]
+        b = P[ib, :2]
         t = b - a
         L = np.maximum(np.linalg.norm(t, axis=1), 1e-300)
         t = t / L[:, None]

@@ -16,6 +16,12 @@ from scipy.spatial import cKDTree
 __all__ = ["SurfaceProjector"]
 
 
+def _kernels():
+    from twin.design.formfind.goals import jit
+
+    return jit()
+
+
 class SurfaceProjector:
     """Closest points on ``surface`` (a :class:`twin.design.surface.NurbsSurface`).
 
@@ -56,6 +62,11 @@ class SurfaceProjector:
             _, k = self._tree.query(x)
             uv = self._uv[k].copy()
             steps = 4 * self.steps if not exact else 20
+        K = _kernels() if self.table > 1 else None
+        if K is not None:  # compiled: each point stops on its own once it moves <= tol
+            K.surface_gn(np.ascontiguousarray(x), uv, self._tab, steps, self.tol)
+            self._last = uv
+            return uv
         for _ in range(steps):
             S, Su, Sv = self._eval(uv)
             r = x - S
@@ -103,6 +114,9 @@ class SurfaceProjector:
     def __call__(self, x: np.ndarray, exact: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """Closest points and unit normals (n, 3) each."""
         uv = self.parameters(x, exact=exact)
+        K = _kernels() if self.table > 1 else None
+        if K is not None:
+            return K.surface_eval(uv, self._tab)
         S, Su, Sv = self._eval(uv)
         n = np.cross(Su, Sv)
         n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)

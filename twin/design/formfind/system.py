@@ -127,6 +127,22 @@ class GoalSystem:
         return float(np.einsum("nd,nd->", P, KP) - 2.0 * np.einsum("nd,nd->", P, b)
                      + np.einsum("m,md,md->", self.wrow, p, p))
 
+    def state(self, P: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+        """Projections ``p`` (M, 3), ``b = G p`` (N, 3), ``K P`` (N, 3) and the energy at ``P``:
+        what both solvers need per iteration, with one product by ``K``."""
+        p = self.project(P)
+        b = self.G @ p
+        KP = self.K @ P
+        E = float(np.einsum("nd,nd->", P, KP) - 2.0 * np.einsum("nd,nd->", P, b)
+                  + np.einsum("m,md,md->", self.wrow, p, p))
+        return p, b, KP, E
+
+    def move_of(self, KP: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """:meth:`move` from a known ``K P``."""
+        F = self.free
+        d = self.diag[F]
+        return (b - KP)[F] / np.where(d > 0, d, 1.0)[:, None]
+
     def move(self, P: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Jacobi move ``(b - K P) / diag(K)`` of the free points, shape ``(F, 3)`` (m).
 

@@ -1,0 +1,440 @@
+"""Compiled goal projections and residual tests (numba), one loop over a group's members each.
+
+The numpy versions in :mod:`.goals`, :mod:`.goals2d` and :mod:`.residuals` are the reference
+(and the fallback where numba is missing or ``TWIN_FORMFIND_JIT=0``); these kernels compute
+the same projections member by member, without numpy's per-call overhead, which dominated
+the solvers' iterations (~14 goal groups of 10-40 small array operations each, 1.4 ms per
+iteration on the canopy; compiled, ~0.1 ms).  ``cache=True`` keeps the machine code in
+``__pycache__`` between processes: the first process compiles (a few seconds, measured in
+``benchmarks/bench_formfind.py``), later ones load it.
+
+Shapes: ``P`` (N, 3) float64 points (m); ``idx`` (g, k) int64 point indices; outputs as
+the matching ``GoalGroup.project`` (``(g, r, 3)``).  Symmetric 3×3 eigenvectors come from
+cyclic Jacobi rotations (converges to round-off for any spectrum, so no fallback needed).
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+try:  # numba is a dependency; the numpy path stays as the reference and the fallback
+    from numba import njit
+
+    ENABLED = os.environ.get("TWIN_FORMFIND_JIT", "1") != "0"
+except ImportError:  # pragma: no cover - only without numba
+    ENABLED = False
+
+    def njit(*a, **k):  # noqa: D103
+        return (lambda f: f) if not a or not callable(a[0]) else a[0]
+
+__all__ = ["ENABLED", "planarity", "straightness", "isometry", "fold", "inside", "flap", "edge_match",
+           "contains", "planarity_max", "surface_gn", "surface_eval"]
+
+
+@njit(cache=True)
+def _eig3(C):
+    """Eigenvalues (3,) and eigenvectors (columns of (3, 3)) of a symmetric 3×3 matrix."""
+    A = C.copy()
+    V = np.eye(3)
+    for _ in range(60):
+        off = A[0, 1] ** 2 + A[0, 2] ** 2 + A[1, 2] ** 2
+        scale = A[0, 0] ** 2 + A[1, 1] ** 2 + A[2, 2] ** 2
+        if off <= 1e-32 * scale or off == 0.0:
+            break
+        for r in range(3):
+            p = 0 if r < 2 else 1
+            q = 1 if r == 0 else 2
+            apq = A[p, q]
+            if apq == 0.0:
+                continue
+            theta = (A[q, q] - A[p, p]) / (2.0 * apq)
+            t = 1.0 / (abs(theta) + np.sqrt(theta * theta + 1.0))
+            if theta < 0.0:
+                t = -t
+            c = 1.0 / np.sqrt(t * t + 1.0)
+            s = t * c
+            for kk in range(3):
+                akp, akq = A[kk, p], A[kk, q]
+                A[kk, p] = c * akp - s * akq
+                A[kk, q] = s * akp + c * akq
+            for kk in range(3):
+                apk, aqk = A[p, kk], A[q, kk]
+                A[p, kk] = c * apk - s * aqk
+                A[q, kk] = s * apk + c * aqk
+            for kk in range(3):
+                vkp, vkq = V[kk, p], V[kk, q]
+                V[kk, p] = c * vkp - s * vkq
+                V[kk, q] = s * vkp + c * vkq
+    w = np.empty(3)
+    for i in range(3):
+        w[i] = A[i, i]
+    return w, V
+
+
+@njit(cache=True)
+def _centred(P, row, k, C):
+    """``C[:k] = P[row] - mean`` (k, 3)."""
+    m0 = 0.0
+    m1 = 0.0
+    m2 = 0.0
+    for i in range(k):
+        m0 += P[row[i], 0]
+        m1 += P[row[i], 1]
+        m2 += P[row[i], 2]
+    m0 /= k
+    m1 /= k
+    m2 /= k
+    for i in range(k):
+        C[i, 0] = P[row[i], 0] - m0
+        C[i, 1] = P[row[i], 1] - m1
+        C[i, 2] = P[row[i], 2] - m2
+
+
+@njit(cache=True)
+def _principal(C, k, smallest):
+    """Unit eigenvector of the smallest (or largest) eigenvalue of ``C[:k]^T C[:k]``."""
+    M = np.zeros((3, 3))
+    for i in range(k):
+        for a in range(3):
+            for b in range(3):
+                M[a, b] += C[i, a] * C[i, b]
+    w, V = _eig3(M)
+    j = 0
+    for i in range(1, 3):
+        if (smallest and w[i] < w[j]) or (not smallest and w[i] > w[j]):
+            j = i
+    return V[:, j].copy()
+
+
+@njit(cache=True)
+def planarity(P, idx):
+    """Planarity: the centred face points projected into their least-squares plane (g, k, 3)."""
+    g, k = idx.shape
+    out = np.empty((g, k, 3))
+    C = np.empty((k, 3))
+    for m in range(g):
+        _centred(P, idx[m], k, C)
+        n = _principal(C, k, True)
+        for i in range(k):
+            d = C[i, 0] * n[0] + C[i, 1] * n[1] + C[i, 2] * n[2]
+            for a in range(3):
+                out[m, i, a] = C[i, a] - d * n[a]
+    return out
+
+
+@njit(cache=True)
+def planarity_max(P, idx):
+    """Per face the largest vertex distance from its least-squares plane (m), (g,)."""
+    g, k = idx.shape
+    out = np.zeros(g)
+    C = np.empty((k, 3))
+    for m in range(g):
+        _centred(P, idx[m], k, C)
+        n = _principal(C, k, True)
+        for i in range(k):
+            d = abs(C[i, 0] * n[0] + C[i, 1] * n[1] + C[i, 2] * n[2])
+            if d > out[m]:
+                out[m] = d
+    return out
+
+
+@njit(cache=True)
+def straightness(P, idx):
+    """Straightness: the centred points projected onto their principal line (g, k, 3)."""
+    g, k = idx.shape
+    out = np.empty((g, k, 3))
+    C = np.empty((k, 3))
+    for m in range(g):
+        _centred(P, idx[m], k, C)
+        d = _principal(C, k, False)
+        for i in range(k):
+            s = C[i, 0] * d[0] + C[i, 1] * d[1] + C[i, 2] * d[2]
+            for a in range(3):
+                out[m, i, a] = s * d[a]
+    return out
+
+
+@njit(cache=True)
+def isometry(P, idx):
+    """Isometry (see :class:`~.goals.Isometry`): ``(out (g, 2k, 3), bad (g,) bool)``; members
+    marked ``bad`` (near rank-deficient cross-covariance) are left for the SVD path."""
+    g, k2 = idx.shape
+    k = k2 // 2
+    out = np.zeros((g, k2, 3))
+    bad = np.zeros(g, dtype=np.bool_)
+    CX = np.empty((k, 3))
+    CU = np.empty((k, 2))
+    for m in range(g):
+        _centred(P, idx[m, :k], k, CX)
+        u0 = 0.0
+        u1 = 0.0
+        for i in range(k):
+            u0 += P[idx[m, k + i], 0]
+            u1 += P[idx[m, k + i], 1]
+        u0 /= k
+        u1 /= k
+        for i in range(k):
+            CU[i, 0] = P[idx[m, k + i], 0] - u0
+            CU[i, 1] = P[idx[m, k + i], 1] - u1
+        M = np.zeros((3, 2))
+        for i in range(k):
+            for a in range(3):
+                M[a, 0] += CX[i, a] * CU[i, 0]
+                M[a, 1] += CX[i, a] * CU[i, 1]
+        s00 = M[0, 0] * M[0, 0] + M[1, 0] * M[1, 0] + M[2, 0] * M[2, 0]
+        s11 = M[0, 1] * M[0, 1] + M[1, 1] * M[1, 1] + M[2, 1] * M[2, 1]
+        s01 = M[0, 0] * M[0, 1] + M[1, 0] * M[1, 1] + M[2, 0] * M[2, 1]
+        det = s00 * s11 - s01 * s01
+        tr = s00 + s11
+        if not det > 1e-12 * max(tr, 1e-300) ** 2:
+            bad[m] = True
+            continue
+        sd = np.sqrt(det)
+        t = np.sqrt(tr + 2.0 * sd)
+        q00, q11, q01 = (s00 + sd) / t, (s11 + sd) / t, s01 / t
+        qd = q00 * q11 - q01 * q01
+        i00, i11, i01 = q11 / qd, q00 / qd, -q01 / qd
+        R = np.empty((3, 2))
+        for a in range(3):
+            R[a, 0] = M[a, 0] * i00 + M[a, 1] * i01
+            R[a, 1] = M[a, 0] * i01 + M[a, 1] * i11
+        for i in range(k):
+            c0 = 0.5 * (CU[i, 0] + CX[i, 0] * R[0, 0] + CX[i, 1] * R[1, 0] + CX[i, 2] * R[2, 0])
+            c1 = 0.5 * (CU[i, 1] + CX[i, 0] * R[0, 1] + CX[i, 1] * R[1, 1] + CX[i, 2] * R[2, 1])
+            for a in range(3):
+                out[m, i, a] = c0 * R[a, 0] + c1 * R[a, 1]
+            out[m, k + i, 0] = c0
+            out[m, k + i, 1] = c1
+    return out, bad
+
+
+@njit(cache=True)
+def _unit3(v):
+    n = np.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+    n = max(n, 1e-300)
+    return v / n
+
+
+@njit(cache=True)
+def _cross3(a, b):
+    out = np.empty(3)
+    out[0] = a[1] * b[2] - a[2] * b[1]
+    out[1] = a[2] * b[0] - a[0] * b[2]
+    out[2] = a[0] * b[1] - a[1] * b[0]
+    return out
+
+
+@njit(cache=True)
+def _rot(v, e, ang):
+    c = np.cos(ang)
+    s = np.sin(ang)
+    ev = e[0] * v[0] + e[1] * v[1] + e[2] * v[2]
+    return v * c + _cross3(e, v) * s + e * (ev * (1.0 - c))
+
+
+@njit(cache=True)
+def fold(P, idx, angle, sign, inequality):
+    """Fold angle (``inequality`` False: reach ``angle``) or mountain/valley (True: a fold bent
+    against ``sign`` goes to flat); see :class:`~.goals.FoldAngle`.  (g, 4, 3)."""
+    g = idx.shape[0]
+    out = np.empty((g, 4, 3))
+    T = np.empty((4, 3))
+    for m in range(g):
+        xi = P[idx[m, 0]]
+        xj = P[idx[m, 1]]
+        xa = P[idx[m, 2]]
+        xb = P[idx[m, 3]]
+        e = _unit3(xj - xi)
+        ra = xa - xi
+        ra = ra - (ra[0] * e[0] + ra[1] * e[1] + ra[2] * e[2]) * e
+        rb = xb - xi
+        rb = rb - (rb[0] * e[0] + rb[1] * e[1] + rb[2] * e[2]) * e
+        u1 = _unit3(ra)
+        u2 = _cross3(e, u1)
+        theta = np.arctan2(-(rb[0] * u2[0] + rb[1] * u2[1] + rb[2] * u2[2]),
+                           -(rb[0] * u1[0] + rb[1] * u1[1] + rb[2] * u1[2]))
+        if inequality:
+            tgt = 0.0 if theta * sign[m] < 0.0 else theta
+        else:
+            tgt = angle[m]
+        delta = tgt - theta
+        T[0] = xi
+        T[1] = xj
+        T[2] = xi + _rot(xa - xi, e, -0.5 * delta)
+        T[3] = xi + _rot(xb - xi, e, 0.5 * delta)
+        for a in range(3):
+            mu = 0.25 * (T[0, a] + T[1, a] + T[2, a] + T[3, a])
+            for i in range(4):
+                out[m, i, a] = T[i, a] - mu
+    return out
+
+
+@njit(cache=True)
+def _contains(x, y, ea, eb, r):
+    """Even-odd test of point ``(x, y)`` in region ``r`` (edges ``ea[r]`` → ``eb[r]``)."""
+    E = ea.shape[1]
+    cnt = 0
+    for e in range(E):
+        ax, ay = ea[r, e, 0], ea[r, e, 1]
+        bx, by = eb[r, e, 0], eb[r, e, 1]
+        if (ay > y) != (by > y):
+            xint = ax + (y - ay) * (bx - ax) / (by - ay)
+            if x < xint:
+                cnt += 1
+    return cnt % 2 == 1
+
+
+@njit(cache=True)
+def _closest(x, y, ea, eb, r):
+    """Closest point of region ``r``'s boundary to ``(x, y)`` (first of equals, as argmin)."""
+    E = ea.shape[1]
+    best = np.inf
+    cx = 0.0
+    cy = 0.0
+    for e in range(E):
+        ax, ay = ea[r, e, 0], ea[r, e, 1]
+        abx, aby = eb[r, e, 0] - ax, eb[r, e, 1] - ay
+        L2 = abx * abx + aby * aby
+        qax, qay = x - ax, y - ay
+        t = (qax * abx + qay * aby) / (L2 if L2 > 0 else 1.0)
+        t = min(max(t, 0.0), 1.0)
+        dx, dy = qax - t * abx, qay - t * aby
+        d2 = dx * dx + dy * dy
+        if d2 < best:
+            best = d2
+            cx = ax + t * abx
+            cy = ay + t * aby
+    return cx, cy
+
+
+@njit(cache=True)
+def contains(q, region, ea, eb):
+    """Even-odd test of points ``q`` (n, 2) in regions ``region`` (n,) → bool (n,)."""
+    n = q.shape[0]
+    out = np.empty(n, dtype=np.bool_)
+    for i in range(n):
+        out[i] = _contains(q[i, 0], q[i, 1], ea, eb, region[i])
+    return out
+
+
+@njit(cache=True)
+def inside(P, idx, region, ea, eb):
+    """Inside region (see :class:`~.goals2d.InsideRegion`): (g, 1, 3), z = 0."""
+    g = idx.shape[0]
+    out = np.zeros((g, 1, 3))
+    for m in range(g):
+        x, y = P[idx[m, 0], 0], P[idx[m, 0], 1]
+        if _contains(x, y, ea, eb, region[m]):
+            out[m, 0, 0], out[m, 0, 1] = x, y
+        else:
+            out[m, 0, 0], out[m, 0, 1] = _closest(x, y, ea, eb, region[m])
+    return out
+
+
+@njit(cache=True)
+def flap(P, idx, region, width, side, ea, eb):
+    """Flap inside (see :class:`~.goals2d.FlapInside`): (g, 2, 3), z = 0."""
+    g = idx.shape[0]
+    out = np.zeros((g, 2, 3))
+    for m in range(g):
+        ax, ay = P[idx[m, 0], 0], P[idx[m, 0], 1]
+        bx, by = P[idx[m, 1], 0], P[idx[m, 1], 1]
+        tx, ty = bx - ax, by - ay
+        L = max(np.sqrt(tx * tx + ty * ty), 1e-300)
+        tx /= L
+        ty /= L
+        nx, ny = -ty * side[m], tx * side[m]
+        c = min(width[m], 0.45 * L)
+        d = width[m]
+        for col in range(2):
+            if col == 0:
+                ex, ey = ax, ay
+                fx, fy = ax + d * nx + c * tx, ay + d * ny + c * ty
+            else:
+                ex, ey = bx, by
+                fx, fy = bx + d * nx - c * tx, by + d * ny - c * ty
+            out[m, col, 0], out[m, col, 1] = ex, ey
+            if not _contains(fx, fy, ea, eb, region[m]):
+                cx, cy = _closest(fx, fy, ea, eb, region[m])
+                out[m, col, 0] += cx - fx
+                out[m, col, 1] += cy - fy
+    return out
+
+
+@njit(cache=True)
+def edge_match(P, idx):
+    """Edge match (see :class:`~.goals2d.EdgeMatch`): both edges' half vectors scaled to the
+    mean length (g, 4, 3)."""
+    g = idx.shape[0]
+    out = np.empty((g, 4, 3))
+    for m in range(g):
+        da = 0.5 * (P[idx[m, 0]] - P[idx[m, 1]])
+        db = 0.5 * (P[idx[m, 2]] - P[idx[m, 3]])
+        la = 2.0 * np.sqrt(da[0] ** 2 + da[1] ** 2 + da[2] ** 2)
+        lb = 2.0 * np.sqrt(db[0] ** 2 + db[1] ** 2 + db[2] ** 2)
+        L = 0.5 * (la + lb)
+        sa = L / max(la, 1e-300)
+        sb = L / max(lb, 1e-300)
+        for a in range(3):
+            out[m, 0, a] = da[a] * sa
+            out[m, 1, a] = -da[a] * sa
+            out[m, 2, a] = db[a] * sb
+            out[m, 3, a] = -db[a] * sb
+    return out
+
+
+@njit(cache=True)
+def _bilinear(tab, u, v):
+    """Tabulated ``S, Su, Sv`` (9,) at normalised parameters ``(u, v)``."""
+    m = tab.shape[0] - 1
+    fu, fv = u * m, v * m
+    i = min(int(fu), m - 1)
+    j = min(int(fv), m - 1)
+    a, b = fu - i, fv - j
+    return ((1 - a) * (1 - b) * tab[i, j] + a * (1 - b) * tab[i + 1, j]
+            + (1 - a) * b * tab[i, j + 1] + a * b * tab[i + 1, j + 1])
+
+
+@njit(cache=True)
+def surface_gn(x, uv, tab, steps, tol):
+    """Gauss-Newton on ``|S(u, v) - x|^2`` per point, from ``uv`` (n, 2, updated in place),
+    at most ``steps`` steps, each point stopping once its parameters move ≤ ``tol``."""
+    for p in range(x.shape[0]):
+        u, v = uv[p, 0], uv[p, 1]
+        for _ in range(steps):
+            val = _bilinear(tab, u, v)
+            r0, r1, r2 = x[p, 0] - val[0], x[p, 1] - val[1], x[p, 2] - val[2]
+            a = val[3] * val[3] + val[4] * val[4] + val[5] * val[5]
+            b = val[3] * val[6] + val[4] * val[7] + val[5] * val[8]
+            c = val[6] * val[6] + val[7] * val[7] + val[8] * val[8]
+            gu = val[3] * r0 + val[4] * r1 + val[5] * r2
+            gv = val[6] * r0 + val[7] * r1 + val[8] * r2
+            det = a * c - b * b
+            if abs(det) <= 1e-300:
+                det = 1e-300
+            nu = min(max(u + (c * gu - b * gv) / det, 0.0), 1.0)
+            nv = min(max(v + (a * gv - b * gu) / det, 0.0), 1.0)
+            moved = max(abs(nu - u), abs(nv - v))
+            u, v = nu, nv
+            if moved <= tol:
+                break
+        uv[p, 0], uv[p, 1] = u, v
+
+
+@njit(cache=True)
+def surface_eval(uv, tab):
+    """Tabulated surface points (n, 3) and unit normals (n, 3) at parameters ``uv`` (n, 2)."""
+    n = uv.shape[0]
+    S = np.empty((n, 3))
+    N = np.empty((n, 3))
+    for p in range(n):
+        val = _bilinear(tab, uv[p, 0], uv[p, 1])
+        S[p, 0], S[p, 1], S[p, 2] = val[0], val[1], val[2]
+        nx = val[4] * val[8] - val[5] * val[7]
+        ny = val[5] * val[6] - val[3] * val[8]
+        nz = val[3] * val[7] - val[4] * val[6]
+        ln = max(np.sqrt(nx * nx + ny * ny + nz * nz), 1e-300)
+        N[p, 0], N[p, 1], N[p, 2] = nx / ln, ny / ln, nz / ln
+    return S, N
