@@ -28,13 +28,16 @@ Per piece (a :class:`~twin.records.fab.PiecePlan`):
    tooling, formed faces clearing it; a note where the loaded angle is more than 0.5° off
    the stroke formula; a strip of the fold's length in the test-bend press only when the
    fold lines do not form a tree of hinges), released, and the angle after spring-back compared with the target (tolerance
-   ±1°); the simulated punch force is compared with the robot's pushing capacity.
+   ±1°); the hardest press's force (the plan's strokes of the 120 mm blade) is compared with
+   the robot's pushing capacity — :mod:`twin.sim.rehearse_fold`.  A fold fab planned manual is
+   pressed and measured all the same; the piece's notes say it is manual and why.
 
 Verdict ``fail`` with the reasons met (unreachable, joint limit, collision, grip slip/drop,
 fold angle out of tolerance, force beyond robot capacity), else ``ok``.  Faults for testing
 the rehearsal (``--inject``): ``pose-error=0.005`` (m), ``weak-vacuum=0.3`` (vacuum level),
 ``wrong-stroke=+0.002`` (m), ``missing-piece`` (the first rehearsed piece is not on the
-table), ``unreachable`` (the first rehearsed piece lies at the table's far corner).
+table), ``unreachable`` (the first rehearsed piece lies at the table's far corner)
+(:mod:`twin.sim.faults`).  Tool poses and IK checks: :mod:`twin.sim.poses`.
 """
 
 from __future__ import annotations
@@ -47,20 +50,18 @@ from pathlib import Path
 import numpy as np
 
 from twin.errors import ConfigError, SimulationError
+from twin.sim.faults import Faults, parse_faults
+from twin.sim.poses import _down_quat, _quat_mat, _quat_z, _reach, _rz, _seed, _yaw_candidates  # noqa: F401
+from twin.sim.rehearse_fold import ANGLE_TOL_DEG, PUNCH_BLADE_M, SEAT_TOL_DEG, rehearse_folds  # noqa: F401
 from twin.records.fab import FabPlan, PiecePlan
-from twin.records.sim import FoldReport, GripReport, PieceRehearsal, Rehearsal
+from twin.records.sim import GripReport, PieceRehearsal, Rehearsal
 
-__all__ = ["Faults", "parse_faults", "rehearse_plan", "cli_rehearse", "MARK_TOL_M", "ANGLE_TOL_DEG"]
+__all__ = ["Faults", "parse_faults", "rehearse_plan", "cli_rehearse", "load_plan", "MARK_TOL_M", "ANGLE_TOL_DEG",
+           "SEAT_TOL_DEG", "PUNCH_BLADE_M"]
 
 MARK_TOL_M = 0.001
-#: A whole-piece fold whose loaded angle is further than this from the stroke formula did not
-#: seat like the test strip (the strip follows the formula within 0.05 deg): noted.
-SEAT_TOL_DEG = 0.5
 #: Height of the transport's via points above the table and the die (m).
 LIFT_M = 0.2
-#: Length of the punch blade (models/end_effector).
-PUNCH_BLADE_M = 0.12
-ANGLE_TOL_DEG = 1.0
 VISION_SIGMA_M = 0.0003
 SPEED_OVERRIDE = 0.5
 #: Transport overrides tried in turn until the grip balance (nominal vacuum) holds.
@@ -68,58 +69,6 @@ TRANSPORT_OVERRIDES = (SPEED_OVERRIDE, SPEED_OVERRIDE / 2, SPEED_OVERRIDE / 4)
 #: Axis accelerations (rad/s²) used for PTP moves: KUKA publishes none; 2 × v_max per second
 #: gives ~0.3 s to full speed, the order of an AGILUS at 100 % override.
 ACC_PER_VMAX = 2.0
-
-
-@dataclass
-class Faults:
-    pose_error: float = 0.0
-    weak_vacuum: float | None = None
-    wrong_stroke: float = 0.0
-    missing_piece: bool = False
-    unreachable: bool = False
-    given: tuple[str, ...] = ()
-
-
-def parse_faults(items) -> Faults:
-    """``["pose-error=0.005", "weak-vacuum=0.3", "wrong-stroke=+0.002", "missing-piece", "unreachable"]``."""
-    f = Faults(given=tuple(items))
-    for it in items:
-        for part in str(it).split(","):
-            part = part.strip()
-            if not part:
-                continue
-            key, _, val = part.partition("=")
-            try:
-                if key == "pose-error":
-                    f.pose_error = float(val)
-                    ok = 0 <= f.pose_error <= 0.5
-                elif key == "weak-vacuum":
-                    f.weak_vacuum = float(val)
-                    ok = 0 <= f.weak_vacuum <= 1
-                elif key == "wrong-stroke":
-                    f.wrong_stroke = float(val)
-                    ok = abs(f.wrong_stroke) <= 0.02
-                elif key in ("missing-piece", "unreachable") and not val:
-                    setattr(f, key.replace("-", "_"), True)
-                    ok = True
-                else:
-                    raise ValueError
-            except ValueError:
-                raise ConfigError(f"--inject {part!r}: unknown fault; valid: pose-error=M, weak-vacuum=LEVEL (0..1), "
-                                  "wrong-stroke=+M, missing-piece, unreachable") from None
-            if not ok:
-                raise ConfigError(f"--inject {part!r}: value out of range (pose-error 0..0.5 m, weak-vacuum 0..1, "
-                                  "wrong-stroke within ±0.02 m)")
-    return f
-
-
-def _rz(yaw: float) -> np.ndarray:
-    c, s = math.cos(yaw), math.sin(yaw)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
-def _quat_z(yaw: float) -> np.ndarray:
-    return np.array([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)])
 
 
 _OBSTACLE_NAMES = {"table": "the tracking-station table", "obstacle1": "the folding table", "obstacle2": "the die"}
@@ -148,25 +97,6 @@ def _cell_obstacles(pos_t, yaw_t) -> list:
     return out
 
 
-def _quat_mat(q) -> np.ndarray:
-    import mujoco
-
-    R = np.zeros(9)
-    mujoco.mju_quat2Mat(R, np.asarray(q, float))
-    return R.reshape(3, 3)
-
-
-def _down_quat(phi: float) -> np.ndarray:
-    """Quaternion of a tool frame pointing down (z = −world z) with x at world yaw ``phi``."""
-    import mujoco
-
-    c, s = math.cos(phi), math.sin(phi)
-    R = np.array([[c, s, 0.0], [s, -c, 0.0], [0.0, 0.0, -1.0]])
-    q = np.zeros(4)
-    mujoco.mju_mat2Quat(q, R.ravel())
-    return q
-
-
 @dataclass
 class _Ctx:
     robot: object
@@ -184,41 +114,6 @@ class _Ctx:
     poses: list = field(default_factory=list)
 
 
-def _seed(robot, p) -> np.ndarray:
-    q = robot.home.copy()
-    q[0] = -math.atan2(p[1], p[0])  # A1 turns about -z
-    return q
-
-
-def _reach(ctx: _Ctx, tcp: str, pos, quat, what: str, reasons: list, q0=None):
-    """IK for ``tcp`` at the pose; appends reasons and returns q or None."""
-    from twin.sim.ik import IKError
-
-    r = ctx.robot
-    r.set_tcp(tcp)
-    try:
-        q = r.ik(pos, quat, _seed(r, pos) if q0 is None else q0)
-    except IKError as exc:
-        reasons.append(f"unreachable: {what}: {exc}")
-        return None
-    lim = r.limit_violations(q)
-    if lim:
-        reasons.append(f"joint limit: {what}: {lim[0]}")
-        return None
-    hits = r.collisions(q)
-    if hits:
-        a, b, d = hits[0]
-        reasons.append(f"collision: {what}: {a} with {b} ({-d * 1000:.1f} mm)")
-    ctx.poses.append(q)
-    return q
-
-
-def _yaw_candidates(p) -> list[float]:
-    """Tool yaws to try for a down-pointing side tool at ``p``: radial first, then turned."""
-    phi = math.atan2(p[1], p[0])
-    return [phi + d for d in (0.0, math.pi / 2, -math.pi / 2, math.pi, math.pi / 4, -math.pi / 4)]
-
-
 def _station_to_world(xy) -> np.ndarray:
     from twin.sim.cell import CellLayout
 
@@ -229,7 +124,6 @@ def _station_to_world(xy) -> np.ndarray:
 def rehearse_piece(ctx: _Ctx, pp: PiecePlan, first: bool) -> PieceRehearsal:
     from shapely.geometry import Polygon
 
-    from twin.sim.bendtest import bend_test
     from twin.sim.cell import CellLayout
     from twin.sim.grip import SAFETY_FACTOR, holding_force, path_balance, simulate_grip
     from twin.sim.sheet import piece_spec
@@ -418,104 +312,7 @@ def rehearse_piece(ctx: _Ctx, pp: PiecePlan, first: bool) -> PieceRehearsal:
             reasons.append("grip: force balance with safety factor "
                            f"{SAFETY_FACTOR:g} fails ({'; '.join(bal.reasons)})")
     # 5./6. folds
-    from twin.fab.bending import angle_for_stroke
-    from twin.sim.fold import fold_piece
-
-    folds_out = []
-    done: list[float | None] = [None] * len(fold_list)
-    for k, fs in enumerate(fold_list):
-        # the die of the plan's die set this fold is made on (older plans: the plan's tooling)
-        tool_k = getattr(fs, "die", None) or ctx.plan.tooling
-        if getattr(fs, "die", "n/a") is None and fs.stroke_m == 0:  # planned by hand: no die fits
-            notes.append(f"fold {k}: planned by hand ({getattr(fs, 'die_choice', '') or 'no die'}): not rehearsed; "
-                         "later folds assume it at its target angle")
-            done[k] = fs.target_angle_rad
-            continue
-        (x0, y0), (x1, y1) = fs.line
-        L = fs.length_m or math.hypot(x1 - x0, y1 - y0)
-        yaw_f = -math.atan2(y1 - y0, x1 - x0)
-        top = die + [0, 0, t]
-        qa = _reach(ctx, "ee/tcp_punch", top + [0, 0, 0.02], _down_quat(0.0), f"fold {k}: punch approach", reasons)
-        q_bottom = None
-        if qa is not None:
-            q_bottom = _reach(ctx, "ee/tcp_punch", top - [0, 0, fs.stroke_m], _down_quat(0.0),
-                              f"fold {k}: bottom of the stroke", reasons, qa)
-        if k > 0:  # re-grip beside the fold line and place again (the cup's yaw is free)
-            p_re = die + [0, 0, t] + _rz(yaw_f) @ np.array([0.05, 0.05, 0.0])
-            tried = []
-            for psi in _yaw_candidates(p_re):
-                rs: list[str] = []
-                if _reach(ctx, "ee/tcp_suction", p_re, _down_quat(psi), f"fold {k}: re-placing on the die", rs) is not None \
-                        and not rs:
-                    break
-                tried.append(rs)
-            else:
-                reasons.extend(min(tried, key=len))
-        if fs.direction == "mountain":
-            notes.append(f"fold {k}: mountain fold, the piece is turned over on the die")
-        stroke = fs.stroke_m + f.wrong_stroke
-        # the whole piece on the die (its panels and hinges, earlier folds at their angles)
-        # decides; a strip of the fold's length only when the piece cannot be modelled
-        # (fold lines that do not form a tree of hinges, a diverging simulation)
-        try:
-            pf = fold_piece(pp.piece_id, [tuple(p) for p in cut], mat, t, fold_list, k, stroke, tool_k,
-                            done_angles=done)
-            loaded, ach, force, sim_s, wall_s = pf.loaded_angle, pf.final_angle, pf.punch_force_N, pf.sim_seconds, \
-                pf.wall_seconds
-            ctx.folds_whole += 1
-            try:
-                expect = angle_for_stroke(stroke, mat, t, tool_k)
-            except Exception:  # FabricationError: stroke beyond the die's curve
-                expect = loaded
-            if pf.mujoco_warnings or abs(loaded - expect) > math.radians(SEAT_TOL_DEG):
-                why = ""
-                try:  # is it the overhang's weight tipping the piece? the same press, weight carried
-                    pg = fold_piece(pp.piece_id, [tuple(p) for p in cut], mat, t, fold_list, k, stroke,
-                                    tool_k, done_angles=done, gravity=False)
-                    if abs(pg.loaded_angle - expect) <= math.radians(SEAT_TOL_DEG):
-                        why = (f"; with its weight carried it loads to {math.degrees(pg.loaded_angle):.2f} deg: the "
-                               "overhang tips the piece on the shoulders (needs a sheet support or the robot holding it)")
-                except SimulationError:
-                    pass
-                notes.append(f"fold {k}: the whole piece did not seat like a test strip: loaded "
-                             f"{math.degrees(loaded):.2f} deg vs {math.degrees(expect):.2f} deg from the stroke"
-                             f"{f', {pf.mujoco_warnings} MuJoCo warnings' if pf.mujoco_warnings else ''}{why}")
-        except SimulationError as exc:
-            try:
-                bt = bend_test(pp.metal, t, stroke, tool_k, length=min(max(L, 0.01), 2.0))
-            except SimulationError as exc2:
-                reasons.append(f"fold {k}: cannot press: {exc2}")
-                continue
-            ctx.folds_strip += 1
-            notes.append(f"fold {k} pressed as a {L * 1000:.0f} mm strip ({exc})")
-            loaded, ach, force = math.radians(bt.loaded_angle_deg), math.radians(bt.final_angle_deg), bt.punch_force_N
-            sim_s, wall_s = bt.sim_seconds, bt.wall_seconds
-        done[k] = ach
-        ctx.sim_s += sim_s
-        ctx.wall_s += wall_s
-        ctx.fold_sim_s += sim_s
-        ctx.fold_wall_s += wall_s
-        e = math.degrees(ach - fs.target_angle_rad)
-        folds_out.append(FoldReport(target_angle_rad=fs.target_angle_rad, achieved_angle_rad=ach, error_deg=e,
-                                    stroke_m=stroke, punch_force_N=force, robot_ok=force <= ctx.capacity,
-                                    loaded_angle_rad=loaded, springback_rad=loaded - ach))
-        if abs(e) > ANGLE_TOL_DEG:
-            reasons.append(f"fold {k}: angle {math.degrees(ach):.2f} deg vs target "
-                           f"{math.degrees(fs.target_angle_rad):.2f} deg (error {e:+.2f} deg > ±{ANGLE_TOL_DEG:g})")
-        if q_bottom is not None:
-            ctx.robot.set_tcp("ee/tcp_punch")
-            model_cap = ctx.robot.push_capacity(q_bottom)
-            if force > model_cap:
-                notes.append(f"fold {k}: the robot model pushes at most {model_cap:.0f} N at this pose (torque limits) "
-                             f"< {force:.0f} N")
-        if force > ctx.capacity:
-            if fs.robot_ok:
-                reasons.append(f"fold {k}: force {force:.0f} N beyond robot capacity {ctx.capacity:.0f} N (manual)")
-            else:
-                notes.append(f"fold {k}: planned manual ({force:.0f} N > robot capacity {ctx.capacity:.0f} N)")
-        if L > PUNCH_BLADE_M:
-            notes.append(f"fold {k}: {L * 1000:.0f} mm long, longer than the {PUNCH_BLADE_M * 1000:.0f} mm punch "
-                         f"blade: pressed in {math.ceil(L / PUNCH_BLADE_M)} strokes along the line")
+    folds_out = rehearse_folds(ctx, pp, mat, t, cut, die, reasons, notes)
     clear = min((ctx.robot.min_clearance(q) for q in ctx.poses), default=None)
     try:
         from twin.sim.media import rehearsal_media
