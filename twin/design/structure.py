@@ -188,7 +188,7 @@ def build_shell(vertices: np.ndarray, faces: Sequence[Sequence[int]], face_piece
 
     tree = cKDTree(nodes)
     tol = scale * 1e-7
-    vertex_node = np.array([tree.query(v)[1] for v in V])
+    vertex_node = tree.query(V)[1]
     pairs = np.array(sorted(tree.query_pairs(tol)), dtype=int).reshape(-1, 2)
     pairs = pairs[node_piece[pairs[:, 0]] != node_piece[pairs[:, 1]]]
     fixed = np.zeros((len(nodes), DOF), bool)
@@ -255,16 +255,15 @@ def _joint_springs(nodes, quads, pairs, node_piece, elem_piece, piece_metal, pie
     lengths = np.linalg.norm(nodes[edges[:, 0]] - nodes[edges[:, 1]], axis=1)
     np.add.at(trib, edges[:, 0], 0.5 * lengths)
     np.add.at(trib, edges[:, 1], 0.5 * lengths)
-    k = np.zeros((len(pairs), DOF))
-    for r, (a, b) in enumerate(pairs):
-        pa, pb = node_piece[a], node_piece[b]
-        ta, tb = piece_thickness[pa], piece_thickness[pb]
-        kt = min(joint.bolt_stiffness(ta, mats[pa].uts), joint.bolt_stiffness(tb, mats[pb].uts))
-        L = max(min(trib[a], trib[b]), 1e-4)
-        k[r, :3] = kt * L / joint.spacing
-        D = min(mats[pa].youngs_modulus * ta**3 / (12 * (1 - mats[pa].poisson ** 2)),
-                mats[pb].youngs_modulus * tb**3 / (12 * (1 - mats[pb].poisson ** 2)))
-        k[r, 3:] = joint.rotation_stiffness(D) * L
+    P = len(piece_thickness)
+    kt_p = np.array([joint.bolt_stiffness(piece_thickness[p], mats[p].uts) for p in range(P)])
+    D_p = np.array([mats[p].youngs_modulus * piece_thickness[p] ** 3 / (12 * (1 - mats[p].poisson ** 2))
+                    for p in range(P)])
+    pa, pb = node_piece[pairs[:, 0]], node_piece[pairs[:, 1]]
+    L = np.maximum(np.minimum(trib[pairs[:, 0]], trib[pairs[:, 1]]), 1e-4)
+    k = np.empty((len(pairs), DOF))
+    k[:, :3] = (np.minimum(kt_p[pa], kt_p[pb]) * L / joint.spacing)[:, None]
+    k[:, 3:] = (joint.rotation_stiffness(np.minimum(D_p[pa], D_p[pb])) * L)[:, None]
     return pairs, k
 
 

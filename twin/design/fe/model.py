@@ -174,7 +174,9 @@ def _spd_solve(A: sp.spmatrix, b: np.ndarray) -> np.ndarray:
         except RuntimeError as exc:
             raise EvaluationError(f"shell model is a mechanism (singular stiffness: {exc}); check supports and joints") from None
         return lu.solve(np.asarray(b, float))
-    C = sp.tril(A, format="coo")
+    C = A.tocoo()
+    low = C.row >= C.col
+    C = sp.coo_matrix((C.data[low], (C.row[low], C.col[low])), shape=A.shape)
     M = cvxopt.spmatrix(cvxopt.matrix(C.data), cvxopt.matrix(C.row.astype(np.int64)),
                         cvxopt.matrix(C.col.astype(np.int64)), A.shape)
     B = cvxopt.matrix(np.ascontiguousarray(b, dtype=float))
