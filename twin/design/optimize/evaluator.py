@@ -33,20 +33,9 @@ _SEEN: dict[tuple, dict] = {}
 def write_json_fast(path: Path, data) -> Path:
     """Compact JSON via a temporary file and rename, with the C encoder: about 3× faster
     than :func:`twin.records.write_json_atomic` on a record's ``to_dict()`` (which is
-    already JSON types).  Anything that is not JSON-clean (NaN, numpy integers) goes the
-    careful way."""
-    import json
-
-    try:
-        text = json.dumps(data, separators=(",", ":"), allow_nan=False)
-    except (TypeError, ValueError):
-        return write_json_atomic(path, data, indent=None)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text + "\n")
-    tmp.replace(path)
-    return path
+    already JSON types).  Anything that is not JSON-clean (NaN, numpy integers) goes
+    through the records' conversion (NaN → null), as there."""
+    return _write_text(path, _dumps(data))
 
 
 def supports_of(graph, scene) -> list[int]:
@@ -119,8 +108,8 @@ class DesignEvaluator:
         params = decode(x, inp.pieces, seed=self.seed)
         t0 = time.perf_counter()
         layout, graph = inp.layout(params)
-        graph_d = graph.to_dict()
-        key = design_key(graph_d, layout.unused)
+        graph_json = _dumps(graph.to_dict())
+        key = design_key(graph_json, layout.unused)
         seen = self._seen(key, Path(workdir))
         if seen is not None:  # the same design as an earlier candidate: its result, no physics again
             return self._candidate(x, seen, time.perf_counter() - t0)
@@ -134,9 +123,11 @@ class DesignEvaluator:
         files = {}
         if self.write_files:
             wd = Path(workdir)
-            for name, data in (("layout", layout.to_dict()), ("meshgraph", graph_d),
-                               ("formfound", ff.to_dict()), ("structure", ev), ("params", params.to_dict())):
+            files["meshgraph"] = str(_write_text(wd / "meshgraph.json", graph_json))
+            for name, data in (("layout", layout.to_dict()), ("formfound", ff.to_dict()), ("structure", ev),
+                               ("params", params.to_dict())):
                 files[name] = str(write_json_fast(wd / f"{name}.json", data))
+            files = {k: files[k] for k in ("layout", "meshgraph", "formfound", "structure", "params")}
         self._remember(key, Path(workdir), {"files": files, "ev": ev})
         return self._candidate(x, {"files": files, "ev": ev}, t2 - t0)
 
@@ -185,14 +176,33 @@ class DesignEvaluator:
             write_json_fast(workdir.parent / ".designs" / f"{key}.json", {k: v for k, v in res.items() if k != "ev"})
 
 
-def design_key(graph_dict: dict, unused) -> str:
+def design_key(graph_json: str, unused) -> str:
     """What a candidate's evaluation depends on beyond the scene and stock: its mesh graph
-    (which fixes the form-finding) and the unused stock (waste)."""
+    (JSON text; it fixes the form-finding) and the unused stock (waste)."""
     import hashlib
+
+    return hashlib.sha1((graph_json + "\n" + ",".join(sorted(unused))).encode()).hexdigest()
+
+
+def _dumps(data) -> str:
+    """Compact JSON text (C encoder); what is not JSON-clean goes through the records' conversion."""
     import json
 
-    text = json.dumps([graph_dict, sorted(unused)], separators=(",", ":"), default=str)
-    return hashlib.sha1(text.encode()).hexdigest()
+    try:
+        return json.dumps(data, separators=(",", ":"), allow_nan=False)
+    except (TypeError, ValueError):
+        from twin.records import to_jsonable
+
+        return json.dumps(to_jsonable(data), separators=(",", ":"))
+
+
+def _write_text(path: Path, text: str) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(text + "\n")
+    tmp.replace(path)
+    return path
 
 
 def refine_solution(sol_dir: Path, scene_path: str, stock: str | None = None, seed: int = 0,
