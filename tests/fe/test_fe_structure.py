@@ -110,3 +110,16 @@ def test_line_deflection_is_taken_on_shared_vertices_only():
     assert res["line_deflection_m"] <= res["max_deflection_m"]
     tip_corners = [i for i in range(len(nodes)) if i not in set(lines.tolist())]
     assert tip_corners
+
+
+def test_line_deflection_splits_into_free_edges_and_interior_lines_and_panels_are_the_flanks():
+    nodes, faces, fp, anchors = folded_plate_faces(1)
+    res = analyse(nodes, faces, fp, ["aluminium"], [0.001], anchors, Loads(snow=500.0), refine=2, panels=True)
+    assert res["line_deflection_m"] == pytest.approx(max(res["line_deflection_free_edge_m"],
+                                                         res["line_deflection_interior_m"]))
+    # a cantilever: its tip (a free edge) moves most; the ridge line inside less
+    assert res["line_deflection_free_edge_m"] > res["line_deflection_interior_m"] > 0
+    p = res["panels"]
+    assert p["panels"] == 2  # the two flanks of the V (77° apart), each one flat panel
+    assert p["max_width_m"] == pytest.approx(np.hypot(0.05, 0.04), rel=1e-6)
+    assert p["max_membrane_m"] <= p["max_linear_m"]

@@ -53,7 +53,7 @@ def deflection_limit(scene: DesignScene) -> tuple[float, str]:
 
 def evaluate(scene: DesignScene, stock: Mapping[str, Piece], layout: Layout, formfound, refine: int = 1,
              robot_force_ok=None, limit: tuple[float, str] | None = None, supports=None,
-             trend: bool = False) -> dict:
+             trend: bool = False, panels: bool = False) -> dict:
     """Evaluate one candidate.
 
     Args:
@@ -71,6 +71,8 @@ def evaluate(scene: DesignScene, stock: Mapping[str, Piece], layout: Layout, for
         trend: also return ``support_trend`` (:func:`twin.design.metrics.support_trend`:
             corrugation depth and sheet stiffness against the distance from the support,
             with Spearman's ρ); ~15 ms, meant for selected solutions and reports.
+        panels: add the local panel check to ``structure`` (``structure.panels``:
+            :func:`twin.design.fe.panel.panel_check`); ~0.1 s.
     Returns:
         dict with ``structure`` (see :func:`twin.design.structure.analyse`), ``waste``,
         ``fabrication``, ``similarity``, ``objectives`` and ``constraints``.
@@ -82,7 +84,7 @@ def evaluate(scene: DesignScene, stock: Mapping[str, Piece], layout: Layout, for
     if supports is None:
         supports = tuple(getattr(ff, "supports", ())) or ff.anchors
     st = analyse(np.asarray(ff.vertices, float), ff.faces, np.asarray(ff.face_piece, int), metal, thick,
-                 list(supports), scene.loads, refine=refine)
+                 list(supports), scene.loads, refine=refine, panels=panels)
     # waste and fabrication from the real outlines and the cut outlines
     used: dict[str, list] = {}
     for p in pieces:

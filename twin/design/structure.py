@@ -267,18 +267,34 @@ def _joint_springs(nodes, quads, pairs, node_piece, elem_piece, piece_metal, pie
     return pairs, k
 
 
+def _free_boundary_vertices(faces, anchors) -> np.ndarray:
+    """Vertices on the mesh boundary (edges of one face only) that are not supports:
+    the shell's free edges (side edges and tip of a cantilever)."""
+    count: dict[tuple[int, int], int] = {}
+    for face in faces:
+        for a, b in zip(face, tuple(face[1:]) + tuple(face[:1])):
+            key = (min(int(a), int(b)), max(int(a), int(b)))
+            count[key] = count.get(key, 0) + 1
+    sup = {int(a) for a in anchors}
+    return np.array(sorted({v for e, c in count.items() if c == 1 for v in e} - sup), dtype=int)
+
+
 def analyse(vertices, faces, face_piece, piece_metal, piece_thickness, anchors, loads, refine: int = 2,
-            joint: BoltJoint = BoltJoint()) -> dict:
+            joint: BoltJoint = BoltJoint(), panels: bool = False) -> dict:
     """Deflections, mass, utilisation and reactions of a form-found shell under the scene's loads.
 
     Args:
         vertices (n, 3), faces, face_piece (F,), piece_metal/piece_thickness (P,), anchors:
             the form-found mesh (m) and its supports.
         loads: :class:`twin.records.design.Loads`.
+        panels: add ``panels``, the local check of every flat panel (flank between folds)
+            as a large-deflection plate strip (:func:`twin.design.fe.panel.panel_check`).
     Returns:
         a JSON-able dict (``structure.json``): ``cases`` {name: {line_deflection_m,
         max_deflection_m, max_utilisation, reaction_total_N}}, ``governing`` case (largest
-        line deflection), ``line_deflection_m``, ``max_deflection_m`` (any FE node),
+        line deflection), ``line_deflection_m``, ``line_deflection_free_edge_m`` /
+        ``line_deflection_interior_m`` (the structural lines on the free edges — side edges,
+        tip — and the others, governing case), ``max_deflection_m`` (any FE node),
         ``vertex_deflection_m`` (n,), ``face_utilisation`` (F,), ``mass_kg``,
         ``reactions_N`` (per anchor vertex, governing case), ``fe`` mesh sizes.
     """
@@ -311,6 +327,19 @@ def analyse(vertices, faces, face_piece, piece_metal, piece_thickness, anchors, 
     np.maximum.at(util, elem_face, np.max([s.utilisation for s in sols.values()], axis=0))
     anchor_react = [sol.reactions[np.linalg.norm(model.nodes - np.asarray(vertices)[a], axis=1) < 1e-9, :3].sum(axis=0).tolist()
                     for a in anchors]
+    on_free = np.isin(lines, _free_boundary_vertices(faces, anchors))
+    d_lines = sol.deflection[vertex_node[lines]] if len(lines) else np.zeros(0)
+    split = {"line_deflection_free_edge_m": float(d_lines[on_free].max()) if on_free.any() else 0.0,
+             "line_deflection_interior_m": float(d_lines[~on_free].max()) if (~on_free).any() else 0.0}
+    if panels:
+        from twin.design.fe.panel import panel_check
+
+        mats = [get_material(mname) for mname in piece_metal]
+        split["panels"] = panel_check(
+            vertices, faces, face_piece, np.array([mm.youngs_modulus for mm in mats]),
+            np.array([mm.poisson for mm in mats]), np.asarray(piece_thickness, float),
+            np.array([mm.density for mm in mats]), np.array([mm.yield_strength for mm in mats]),
+            float(loads.snow or 0.0), float(loads.wind or 0.0), bool(loads.self_weight))
     return {
         "cases": out_cases,
         "governing": gov,
@@ -322,4 +351,4 @@ def analyse(vertices, faces, face_piece, piece_metal, piece_thickness, anchors, 
         "mass_kg": sol.mass,
         "reactions_N": anchor_react,
         "fe": {"nodes": len(model.nodes), "quads": m, "joint_springs": int(len(model.springs)), "refine": refine},
-    }
+    } | split

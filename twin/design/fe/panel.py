@@ -27,7 +27,7 @@ import numpy as np
 
 from twin.errors import EvaluationError
 
-__all__ = ["strip_bending"]
+__all__ = ["strip_bending", "flat_panels", "panel_check"]
 
 
 def _shape(S: float, q: float, b: float, D: float, edges: str, x: np.ndarray) -> np.ndarray:
@@ -115,3 +115,93 @@ def _moment(S: float, q: float, b: float, D: float, edges: str) -> float:
         return abs(q / k**2 - q * b / (2 * k) * coth)
     sech = 0.0 if u > 300 else 1.0 / math.cosh(u)  # M(0) = (q/k²)(1 − sech u)
     return q / k**2 * (1 - sech)
+
+
+def flat_panels(vertices: np.ndarray, faces, angle_deg: float = 5.0) -> np.ndarray:
+    """Panel label (F,) of each face: faces joined across a shared edge where they meet at
+    less than ``angle_deg`` (a flat lane seam, a shallow fold) form one panel, whose
+    long edges are the real folds of the corrugation."""
+    V = np.asarray(vertices, float)
+    normals = []
+    for f in faces:
+        P = V[list(f)] - V[list(f)].mean(axis=0)
+        n = 0.5 * np.sum(np.cross(P, np.roll(P, -1, axis=0)), axis=0)
+        normals.append(n / max(np.linalg.norm(n), 1e-300))
+    normals = np.array(normals)
+    parent = list(range(len(faces)))
+
+    def find(i):
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    owner: dict[tuple[int, int], int] = {}
+    cos_max = math.cos(math.radians(angle_deg))
+    for fi, f in enumerate(faces):
+        for a, b in zip(f, tuple(f[1:]) + tuple(f[:1])):
+            key = (min(a, b), max(a, b))
+            if key in owner:
+                fj = owner[key]
+                if abs(normals[fi] @ normals[fj]) >= cos_max:
+                    parent[find(fi)] = find(fj)
+            else:
+                owner[key] = fi
+    roots = np.array([find(i) for i in range(len(faces))])
+    return np.unique(roots, return_inverse=True)[1]
+
+
+def panel_check(vertices, faces, face_piece, E, nu, t, rho, fy, snow: float, wind: float, self_weight: bool = True,
+                angle_deg: float = 5.0) -> dict:
+    """The local check of every flat panel (flank between folds) as a long plate strip.
+
+    Per panel: width b = area / length (length: its extent along its principal axis),
+    the thinnest sheet in it, the normal pressure q = (snow·|n_z| + ρ·t·g)·|n_z| or, when
+    larger, wind + ρ·t·g·|n_z| (Pa), and :func:`strip_bending` with clamped edges (the
+    neighbouring flanks hold the rotation), once with movable edges (linear: what an
+    open corrugation whose folds can spread shows) and once immovable (membrane action:
+    the lower bound a restrained panel reaches).
+
+    Args:
+        vertices (n, 3), faces, face_piece (F,); E, nu, t, rho, fy (P,) per piece (SI).
+    Returns:
+        ``panels`` count; ``max_width_m``; ``max_linear_m`` / ``max_membrane_m`` the
+        largest mid-panel deflection of the two bounds; ``max_stress_linear_Pa`` /
+        ``max_stress_membrane_Pa`` and the utilisations (/ f_y); ``governing`` the panel
+        of the largest linear deflection (``width_m``, ``thickness_m``, ``q_Pa``).
+    """
+    from twin.constants import GRAVITY
+
+    V = np.asarray(vertices, float)
+    face_piece = np.asarray(face_piece, int)
+    lab = flat_panels(V, faces, angle_deg)
+    out = {"panels": int(lab.max()) + 1 if len(lab) else 0, "max_width_m": 0.0, "max_linear_m": 0.0,
+           "max_membrane_m": 0.0, "max_stress_linear_Pa": 0.0, "max_stress_membrane_Pa": 0.0,
+           "max_utilisation_linear": 0.0, "max_utilisation_membrane": 0.0, "governing": None}
+    for k in range(out["panels"]):
+        fs = np.flatnonzero(lab == k)
+        idx = sorted({int(v) for f in fs for v in faces[f]})
+        P = V[idx] - V[idx].mean(axis=0)
+        axes = np.linalg.svd(P, full_matrices=False)[2]
+        vec = sum(0.5 * np.sum(np.cross(V[list(faces[f])] - V[list(faces[f])].mean(axis=0),
+                                        np.roll(V[list(faces[f])] - V[list(faces[f])].mean(axis=0), -1, axis=0)), axis=0)
+                  for f in fs)
+        area = float(np.linalg.norm(vec))
+        nz = abs(float(vec[2])) / max(area, 1e-300)
+        length = float(np.ptp(P @ axes[0]))
+        b = area / max(length, 1e-9)
+        p = min((int(face_piece[f]) for f in fs), key=lambda i: t[i])
+        g = rho[p] * t[p] * GRAVITY * nz if self_weight else 0.0
+        q = max((snow * nz) * nz + g, wind + g)
+        lin = strip_bending(q, b, t[p], E[p], nu[p], "clamped", "movable")
+        mem = strip_bending(q, b, t[p], E[p], nu[p], "clamped", "immovable")
+        out["max_width_m"] = max(out["max_width_m"], b)
+        out["max_membrane_m"] = max(out["max_membrane_m"], mem["w_m"])
+        out["max_stress_linear_Pa"] = max(out["max_stress_linear_Pa"], lin["stress_Pa"])
+        out["max_stress_membrane_Pa"] = max(out["max_stress_membrane_Pa"], mem["stress_Pa"])
+        out["max_utilisation_linear"] = max(out["max_utilisation_linear"], lin["stress_Pa"] / fy[p])
+        out["max_utilisation_membrane"] = max(out["max_utilisation_membrane"], mem["stress_Pa"] / fy[p])
+        if lin["w_m"] > out["max_linear_m"]:
+            out["max_linear_m"] = lin["w_m"]
+            out["governing"] = {"panel": k, "faces": fs.tolist(), "width_m": b, "thickness_m": float(t[p]), "q_Pa": q}
+    return out
