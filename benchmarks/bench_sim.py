@@ -71,8 +71,10 @@ def fold_plan_rows() -> None:
         plan, _ = load_plan(sys.argv[sys.argv.index("--plan") + 1])
     else:
         plan = synthetic_plan()
-    print(f"\nfolds of fab's synthetic plan ({len(plan.pieces)} pieces, "
-          f"{sum(len(p.folds) for p in plan.pieces)} folds), whole piece, plan order, best of 3:")
+    used = sorted({(fs.die or plan.tooling).name for p in plan.pieces for fs in p.folds})
+    print(f"\nfolds of {'the plan' if '--plan' in sys.argv else 'fab' + chr(39) + 's synthetic plan'} "
+          f"({len(plan.pieces)} pieces, {sum(len(p.folds) for p in plan.pieces)} folds, dies {', '.join(used)}), "
+          "whole piece, plan order, best of 3:")
     print(f"{'piece':9s} {'folds':>5s} {'sim s':>6s} {'RTF':>6s} {'RTF+build':>9s} {'raw RTF':>8s} {'contacts':>8s} "
           f"{'us/step':>7s} {'coll':>5s} {'solver':>6s} {'max|loaded-formula| deg':>23s}")
     worst, allsim, allwall = 1e9, 0.0, 0.0
@@ -81,18 +83,28 @@ def fold_plan_rows() -> None:
             continue
         mat = get_material(pp.metal)
         best = None
+        # each fold on its own die of the plan's die set (older plans: the plan's tooling); a
+        # fold planned by hand (no die fits) is not pressed, later folds see it at its target
+        dies = [fs.die or plan.tooling for fs in pp.folds]
+        by_hand = [fs.die is None and fs.stroke_m == 0 and bool(plan.dies) for fs in pp.folds]
+        pressed = [k for k in range(len(pp.folds)) if not by_hand[k]]
+        if not pressed:
+            continue
         try:
-            fold_piece(pp.piece_id, [tuple(p) for p in pp.cut], mat, pp.thickness, list(pp.folds), 0,
-                       pp.folds[0].stroke_m, plan.tooling)
+            fold_piece(pp.piece_id, [tuple(p) for p in pp.cut], mat, pp.thickness, list(pp.folds), pressed[0],
+                       pp.folds[pressed[0]].stroke_m, dies[pressed[0]])
         except SimulationError as exc:
             print(f"{pp.piece_id:9s} not a tree of hinges (the rehearsal presses strips): {exc}")
             continue
         for _ in range(3):
             done, res, tot = [None] * len(pp.folds), [], 0.0
             for k, fs in enumerate(pp.folds):
+                if by_hand[k]:
+                    done[k] = fs.target_angle_rad
+                    continue
                 t0 = time.perf_counter()
                 r = fold_piece(pp.piece_id, [tuple(p) for p in pp.cut], mat, pp.thickness, list(pp.folds), k,
-                               fs.stroke_m, plan.tooling, done_angles=done)
+                               fs.stroke_m, dies[k], done_angles=done)
                 tot += time.perf_counter() - t0
                 done[k] = r.final_angle
                 res.append(r)
@@ -115,8 +127,8 @@ def fold_plan_rows() -> None:
             for key, v in _timers(r.model, d).items():
                 if key in tm:
                     tm[key] += v / len(res)
-        off = max(abs(math.degrees(r.loaded_angle - angle_for_stroke(fs.stroke_m, mat, pp.thickness, plan.tooling)))
-                  for r, fs in zip(res, pp.folds))
+        off = max(abs(math.degrees(r.loaded_angle - angle_for_stroke(pp.folds[k].stroke_m, mat, pp.thickness, dies[k])))
+                  for r, k in zip(res, pressed))
         worst = min(worst, sim / loop)
         allsim += sim
         allwall += loop
@@ -179,16 +191,22 @@ def main() -> None:
         ok += res.converged
     print(f"\nIK (cell, punch TCP, random reachable targets): {ok}/{n} converged, median {np.median(times) * 1e3:.1f} ms, "
           f"p90 {np.percentile(times, 90) * 1e3:.1f} ms")
-    # 4. calibration campaign
-    t0 = time.perf_counter()
-    entries = calibrate(["galvanized_steel", "stainless_steel", "aluminium", "copper"], [0.0005, 0.001, 0.0015, 0.002])
-    dt = time.perf_counter() - t0
-    print(f"\ncalibration campaign, 16 cases: {dt:.1f} s wall, {sum(e.iterations for e in entries) + len(entries)} "
-          "test bends")
-    print(f"{'metal':17s} {'t mm':>5s} {'stroke mm':>9s} {'springback deg':>14s} {'verify deg':>10s} {'c (L_b/L_arc)':>13s}")
-    for e in entries:
-        print(f"{e.metal:17s} {e.thickness * 1e3:5.2f} {e.stroke_m * 1e3:9.3f} {e.springback_deg:14.2f} "
-              f"{e.verify_error_deg:+10.3f} {e.calibration_factor:13.2f}")
+    # 4. calibration campaign, on the default die and on the demo's calibration die
+    from twin.fab.tooling import DEFAULT_TOOLING, die_named
+    from twin.sim.calibrate_demo import CALIBRATION_DIE
+
+    for die in (DEFAULT_TOOLING, die_named(CALIBRATION_DIE)):
+        t0 = time.perf_counter()
+        entries = calibrate(["galvanized_steel", "stainless_steel", "aluminium", "copper"],
+                            [0.0005, 0.001, 0.0015, 0.002], tooling=die)
+        dt = time.perf_counter() - t0
+        print(f"\ncalibration campaign on {die.name}, 16 cases: {dt:.1f} s wall, "
+              f"{sum(e.iterations for e in entries) + len(entries)} test bends")
+        print(f"{'metal':17s} {'t mm':>5s} {'stroke mm':>9s} {'springback deg':>14s} {'verify deg':>10s} "
+              f"{'c (L_b/L_arc)':>13s}")
+        for e in entries:
+            print(f"{e.metal:17s} {e.thickness * 1e3:5.2f} {e.stroke_m * 1e3:9.3f} {e.springback_deg:14.2f} "
+                  f"{e.verify_error_deg:+10.3f} {e.calibration_factor:13.2f}")
 
 
 if __name__ == "__main__":

@@ -38,9 +38,10 @@ CANOPY_FOLDS = ((((0.21707, 0.00015), (0.36896, 0.15629)), "mountain", 0.08816, 
 
 
 def make_multidie_plan(table=None) -> FabPlan:
-    """Two pieces on three dies of the set: the canopy piece above (a 30 mm flap on U40, a
-    corrugation fold on U60) and a 1 mm aluminium sheet with a 30 mm flap on U40 and a fold
-    on U20; each fold's stroke compensated with ``table`` (default: the shipped table)."""
+    """Three pieces on three dies of the set: the canopy piece above (a 30 mm flap on U40, a
+    corrugation fold on U60), a 1 mm aluminium sheet with a 30 mm flap on U40 and a fold on
+    U20, and a 1.5 mm stainless sheet whose fold on U40 fab plans manual (force); each fold's
+    stroke compensated with ``table`` (default: the shipped table)."""
     from twin.fab.robot import kr6_r900_sixx
     from twin.fab.tooling import DIE_SET, die_named
 
@@ -60,5 +61,11 @@ def make_multidie_plan(table=None) -> FabPlan:
     cut = ((0.0, 0.0), (L, 0.0), (L, W), (0.0, W))
     pieces.append(PiecePlan(piece_id="M02", metal="aluminium", thickness=0.001, cut=cut, mark=cut,
                             grip=(L / 2, 0.075, 0.0), folds=folds, marker_id=12))
+    s = get_material("stainless_steel")  # 1.5 mm stainless on U40: ~7 kN, far beyond the robot
+    fold = plan_fold(s, 0.0015, math.radians(30), ((0.0, 0.07), (0.2, 0.07)), "valley", tooling=die_named("U40"),
+                     table=table, piece="M03", fold=0)
+    cut = ((0.0, 0.0), (0.2, 0.0), (0.2, 0.15), (0.0, 0.15))
+    pieces.append(PiecePlan(piece_id="M03", metal="stainless_steel", thickness=0.0015, cut=cut, mark=cut,
+                            grip=(0.1, 0.11, 0.0), folds=(fold,), marker_id=13))
     return FabPlan(pieces=tuple(pieces), tooling=DEFAULT_TOOLING, dies=DIE_SET, robot=robot.name,
                    robot_push_capacity_N=robot.push_capacity_N)

@@ -25,7 +25,8 @@ def calibrated_table():
     from twin.sim.bendtest import calibrate
 
     u40 = die_named("U40")
-    entries = calibrate(["galvanized_steel", "aluminium"], [0.0005, 0.001], tooling=u40)
+    entries = calibrate(["galvanized_steel", "aluminium"], [0.0005, 0.001], tooling=u40) \
+        + calibrate(["stainless_steel"], [0.0015], tooling=u40)
     return SpringbackTable.from_data({"tooling": {"die_v": u40.die_v, "die_shoulder_radius": u40.die_shoulder_radius,
                                                   "punch_radius": u40.punch_radius, "die_depth": u40.die_depth},
                                       "entries": [e.to_dict() for e in entries]})
@@ -51,6 +52,12 @@ def test_multidie_plan_rehearses_within_tolerance(calibrated_table):
             assert abs(fr.error_deg) <= ANGLE_TOL_DEG, (pr.piece_id, fr)
             expect = angle_for_stroke(fr.stroke_m, mat, pp.thickness, fs.die)
             assert abs(math.degrees(fr.loaded_angle_rad - expect)) <= SEAT_TOL_DEG, (pr.piece_id, fs.die.name)
+        # the folds fab planned manual, and only those, are named as the operator's, with a reason
+        assert [m.split(":")[0] for m in pr.manual] == [f"fold {k}" for k, fs in enumerate(pp.folds)
+                                                         if not fs.robot_ok]
+    assert reh.pieces[2].manual and "manual on U40" in reh.pieces[2].manual[0]
+    # the robot's force is the hardest press's, never more than the whole fold's
+    assert all(fr.punch_force_N > 0 for pr in reh.pieces for fr in pr.folds)
 
 
 def test_concave_face_collision_pieces_are_convex_and_cover_it():

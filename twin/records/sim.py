@@ -74,6 +74,10 @@ class PieceRehearsal(Record):
     notes: tuple[str, ...] = ()
     pictures: tuple[str, ...] = ()
     video: str | None = None
+    #: the steps the plan leaves to the operator, each with the plan's reason (a fold fab
+    #: planned manual: force per press beyond the robot, or by hand off the die); the verdict
+    #: covers them too (a manual fold is pressed and measured in the twin all the same)
+    manual: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)

@@ -312,7 +312,8 @@ def rehearse_piece(ctx: _Ctx, pp: PiecePlan, first: bool) -> PieceRehearsal:
             reasons.append("grip: force balance with safety factor "
                            f"{SAFETY_FACTOR:g} fails ({'; '.join(bal.reasons)})")
     # 5./6. folds
-    folds_out = rehearse_folds(ctx, pp, mat, t, cut, die, reasons, notes)
+    manual: list[str] = []
+    folds_out = rehearse_folds(ctx, pp, mat, t, cut, die, reasons, notes, manual)
     clear = min((ctx.robot.min_clearance(q) for q in ctx.poses), default=None)
     try:
         from twin.sim.media import rehearsal_media
@@ -323,7 +324,7 @@ def rehearse_piece(ctx: _Ctx, pp: PiecePlan, first: bool) -> PieceRehearsal:
         notes.append(f"pictures skipped: {type(exc).__name__}: {str(exc)[:120]}")
     return PieceRehearsal(piece_id=pp.piece_id, verdict="fail" if reasons else "ok", reasons=tuple(reasons),
                           grip=grip_report, folds=tuple(folds_out), min_clearance_m=clear, notes=tuple(notes),
-                          pictures=pics, video=video)
+                          pictures=pics, video=video, manual=tuple(manual))
 
 
 def rehearse_plan(plan: FabPlan, pieces: list[str] | None = None, faults: Faults | None = None, seed: int = 0,
@@ -369,6 +370,9 @@ def rehearse_plan(plan: FabPlan, pieces: list[str] | None = None, faults: Faults
     return Rehearsal(pieces=tuple(results), real_time_factor=rtf, plan=plan_label, faults=faults.given, seed=seed,
                      extra={"sim_seconds": ctx.sim_s, "wall_seconds": ctx.wall_s,
                             "fold_real_time_factor": ctx.fold_sim_s / ctx.fold_wall_s if ctx.fold_wall_s else None,
+                            # the rest of the simulated time is the carried sheet's (grip transport)
+                            "grip_real_time_factor": ((ctx.sim_s - ctx.fold_sim_s) / (ctx.wall_s - ctx.fold_wall_s)
+                                                      if ctx.wall_s - ctx.fold_wall_s > 0 else None),
                             "robot_push_capacity_N": ctx.capacity, "folds_whole_piece": ctx.folds_whole,
                             "folds_as_strip": ctx.folds_strip})
 

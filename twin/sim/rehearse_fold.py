@@ -53,8 +53,8 @@ def press_force(fs, whole_fold_force: float, length: float) -> tuple[float, int]
     return whole_fold_force * min(length, PUNCH_BLADE_M) / length, n
 
 
-def rehearse_folds(ctx, pp, mat, t: float, cut, die, reasons: list, notes: list) -> list:
-    """Rehearse every fold of ``pp`` (module docstring); appends to ``reasons``/``notes`` and
+def rehearse_folds(ctx, pp, mat, t: float, cut, die, reasons: list, notes: list, manual: list | None = None) -> list:
+    """Rehearse every fold of ``pp`` (module docstring); appends to ``reasons``/``notes``/``manual`` and
     returns the :class:`~twin.records.sim.FoldReport` per pressed fold.  ``ctx``: the
     rehearsal's context (robot, plan, faults, capacity, timing counters); ``cut`` (n, 2) m;
     ``die`` (3,) the die frame's world position (m)."""
@@ -72,6 +72,8 @@ def rehearse_folds(ctx, pp, mat, t: float, cut, die, reasons: list, notes: list)
         if getattr(fs, "die", "n/a") is None and fs.stroke_m == 0:  # planned by hand: no die fits
             notes.append(f"fold {k}: planned by hand ({getattr(fs, 'die_choice', '') or 'no die'}): not rehearsed; "
                          "later folds assume it at its target angle")
+            if manual is not None:
+                manual.append(f"fold {k}: by hand off the die ({getattr(fs, 'die_choice', '') or 'no die fits'})")
             done[k] = fs.target_angle_rad
             continue
         (x0, y0), (x1, y1) = fs.line
@@ -156,8 +158,9 @@ def rehearse_folds(ctx, pp, mat, t: float, cut, die, reasons: list, notes: list)
         per = f"hardest of {presses} presses, {whole:.0f} N for the whole fold" if presses > 1 else "one press"
         if not fs.robot_ok:
             why = getattr(fs, "manual_reason", "") or fs.die_choice or "planned manual"
-            notes.append(f"fold {k}: manual, as planned ({why}); the twin's press force {force:.0f} N ({per}), "
-                         f"robot capacity {ctx.capacity:.0f} N")
+            if manual is not None:
+                manual.append(f"fold {k}: manual on {tool_k.name or 'the die'} ({why}); the twin's press force "
+                              f"{force:.0f} N ({per}), robot capacity {ctx.capacity:.0f} N")
         elif force > ctx.capacity:
             reasons.append(f"fold {k}: force {force:.0f} N ({per}) beyond robot capacity {ctx.capacity:.0f} N (manual)")
         if presses > 1:
