@@ -7,6 +7,14 @@ Run: ``.venv/bin/python benchmarks/bench_grouping.py [--quick]``.  Prints
   scanned at every slot) as the baseline measured in the same run; the built depth at the
   support against the ideal one, and the search without lanes (branching only);
 * the canopy scene with ``random-2000`` stock: grouping time (median of 3);
+* the generative loop's case: the canopy grouped with random genomes decoded by
+  :func:`twin.design.genome.decode` and no classifications passed (as the loop's evaluator
+  does), median CPU per genome (min of 2), against the same calls with the stock/scene memos
+  cleared before each (what every candidate paid before them), same layouts asserted;
+* station splits: a one-corrugation arch on a stock of wide and half-width sheets that no
+  whole-length lane count fills, with and without ``split_at``;
+* case IV: E·t of the placed sheets (area-weighted) per fifth of the canopy's span from the
+  support, default ``w_support`` against 0, and Spearman's rank correlation;
 * small instances (2 strips x 0.6 m of the arch scene, 12/25/40 pieces drawn from
   ``arch-60``, seeds 0-2): the heuristic (8 restarts) against the CP-SAT reference (2
   workers, 40 s limit): both objectives, the gap, CP-SAT's status and bound.
@@ -44,6 +52,96 @@ def timed(fn, n):
     return statistics.median(ts), statistics.median(cs), out
 
 
+def clear_memos() -> None:
+    from twin.design import analysis, grouping
+
+    grouping._MEMO.clear()
+    analysis._GEOMETRY.clear()
+    analysis._ANALYSES.clear()
+
+
+def genome_case(sc, n: int) -> None:
+    import numpy as np
+
+    from twin.design.genome import N_GENES, decode
+
+    pieces = synthesize(sc.stock, 0)
+    rng = np.random.default_rng(0)
+    P = [decode(rng.random(N_GENES), pieces, seed=0) for _ in range(n)]
+
+    def run(cold: bool):
+        cpu, lays = [], []
+        for prm in P:
+            best = None
+            for _ in range(2):
+                if cold:
+                    clear_memos()
+                c = time.process_time()
+                lay = group(sc, pieces, None, prm)
+                dt = time.process_time() - c
+                best = dt if best is None else min(best, dt)
+            cpu.append(best)
+            lays.append(lay)
+        return statistics.median(cpu), lays
+
+    group(sc, pieces, None, P[0])
+    c_warm, L_warm = run(False)
+    c_cold, L_cold = run(True)
+    assert all(a.strips == b.strips for a, b in zip(L_warm, L_cold))
+    print(f"canopy / canopy-243, {n} random genomes (the loop's calls): grouping {c_warm * 1e3:.0f} ms CPU median; "
+          f"memos cleared each call {c_cold * 1e3:.0f} ms (x{c_cold / c_warm:.1f}); same layouts; mean cost "
+          f"{statistics.mean(x.cost for x in L_warm):.3f} m^2, mean placements "
+          f"{statistics.mean(len(x.placed()) for x in L_warm):.1f}, nodes median "
+          f"{statistics.median(x.stats['nodes'] for x in L_warm):.0f}")
+
+
+def split_case() -> None:
+    from twin.errors import DesignInfeasible
+    from twin.records.stock import Piece
+
+    def rect(pid, L, W):
+        return Piece(pid, ((0.0, 0.0), (L, 0.0), (L, W), (0.0, W)), 0.001, "galvanized_steel", "light_grey")
+
+    pieces = [rect(f"W{i}", L, 0.43) for i, L in enumerate([0.5, 0.6, 0.55, 0.65, 0.5, 0.6])]
+    pieces += [rect(f"N{i}", L, 0.215) for i, L in enumerate([0.3, 0.35, 0.4, 0.45, 0.5, 0.55, 0.6] * 2)]
+    sc = load_scene(ROOT / "scenes" / "arch.toml")
+    p = GroupingParams(corrugations=1, allow_partition=False)
+    c = time.process_time()
+    try:
+        group(sc, pieces, None, p)
+        plain = "found a layout"
+    except DesignInfeasible:
+        plain = "DesignInfeasible"
+    c_plain = time.process_time() - c
+    _, c_split, L = timed(lambda: group(sc, pieces, None, replace(p, split_at=(0.25, 0.5, 0.75))), 3)
+    print(f"station split (arch, 1 corrugation, 6 wide + 14 half-width sheets): without splits {plain} "
+          f"({c_plain * 1e3:.0f} ms CPU, complete backtracking included); split_at (0.25, 0.5, 0.75): "
+          f"split {L.stats['splits'][0]} (a, branches, lanes after; lanes before {L.stats['lanes'][0]}), "
+          f"{len(L.placed())} placements, cost {L.cost:.3f} m^2, {c_split * 1e3:.0f} ms CPU")
+
+
+def case_iv(sc, pieces, cls) -> None:
+    import numpy as np
+    from scipy.stats import spearmanr
+
+    from twin.stock.materials import get_material
+
+    for ws in (GroupingParams().w_support, 0.0):
+        L = group(sc, pieces, cls, GroupingParams(seed=0, w_support=ws))
+        x, y, w = [], [], []
+        for row in L.strips:
+            for q in row:
+                x.append((q.start + q.length / 2) / L.specs[q.strip].stations[-1])
+                y.append(get_material(q.metal).youngs_modulus * q.thickness)
+                w.append(q.length * 0.5 * sum(q.widths))
+        x, y, w = map(np.asarray, (x, y, w))
+        band = np.minimum((x * 5).astype(int), 4)
+        prof = [np.average(y[band == b], weights=w[band == b]) / 1e6 for b in range(5)]
+        print(f"case IV, w_support {ws}: E*t (MN/m, area-weighted) by fifth of the span from the support: "
+              + " ".join(f"{v:.0f}" for v in prof) + f"; Spearman(a, E*t) {spearmanr(x, y).statistic:+.2f}, "
+              f"cost {L.cost:.2f} m^2")
+
+
 def main(quick: bool = False) -> None:
     sc = load_scene(ROOT / "scenes" / "canopy.toml")
     pieces = synthesize("canopy-243", 0)
@@ -64,6 +162,9 @@ def main(quick: bool = False) -> None:
     print(f"canopy / canopy-243, lanes off (branching only, the earlier search): {t_b * 1e3:.0f} ms wall, "
           f"{c_b * 1e3:.0f} ms CPU; branching {LB1.stats['branching']}, built support depth "
           f"{LB1.stats['built_support_depth_min']:.3f}–{LB1.stats['built_support_depth']:.3f} m")
+    genome_case(sc, 8 if quick else 20)
+    split_case()
+    case_iv(sc, pieces, cls)
     big = synthesize("random-2000", 0)
     bcls = classify_many(big)
     t_big, c_big, LB = timed(lambda: group(sc, big, bcls, p), 3)
