@@ -191,6 +191,7 @@ def build_shell(vertices: np.ndarray, faces: Sequence[Sequence[int]], face_piece
     vertex_node = tree.query(V)[1]
     pairs = np.array(sorted(tree.query_pairs(tol)), dtype=int).reshape(-1, 2)
     pairs = pairs[node_piece[pairs[:, 0]] != node_piece[pairs[:, 1]]]
+    pairs = _on_joint_edges(pairs, nodes, node_piece, V, faces, face_piece, tol)
     fixed = np.zeros((len(nodes), DOF), bool)
     anchor_set = {int(a) for a in anchors}
     for a in anchor_set:
@@ -206,6 +207,30 @@ def build_shell(vertices: np.ndarray, faces: Sequence[Sequence[int]], face_piece
     model = ShellModel(nodes, quads, E, nu, t, rho, fy, fixed, springs=springs, spring_stiffness=kvals,
                        element_group=elem_face)
     return model, vertex_node, elem_face
+
+
+def _on_joint_edges(pairs, nodes, node_piece, V, faces, face_piece, tol) -> np.ndarray:
+    """Keep the coincident node pairs that lie on an edge the two pieces share (a bolted
+    joint).  Pieces that only touch at a corner are not joined: fab bolts joints along
+    shared edges only, and a single node spring would be a point connection whose
+    stiffness fades with mesh refinement (logarithmic singularity of a point-held plate)."""
+    if len(pairs) == 0:
+        return pairs
+    owners: dict[tuple[int, int], set[int]] = {}
+    for f, face in enumerate(faces):
+        for a, b in zip(face, tuple(face[1:]) + tuple(face[:1])):
+            owners.setdefault((min(int(a), int(b)), max(int(a), int(b))), set()).add(int(face_piece[f]))
+    allowed: set[tuple[int, int]] = set()  # (node, the other piece of a joint through it)
+    by_piece = {int(p): np.flatnonzero(node_piece == p) for p in np.unique(node_piece)}
+    for (a, b), ps in owners.items():
+        if len(ps) < 2:
+            continue
+        for p in ps:
+            cand = by_piece[p]
+            on = cand[_on_segment(nodes[cand], V[a], V[b], tol)]
+            allowed.update((int(n), int(q)) for n in on for q in ps if q != p)
+    keep = [(int(a), int(node_piece[b])) in allowed and (int(b), int(node_piece[a])) in allowed for a, b in pairs]
+    return pairs[np.array(keep, bool)]
 
 
 def _on_segment(P: np.ndarray, a: np.ndarray, b: np.ndarray, tol: float) -> np.ndarray:
