@@ -150,7 +150,7 @@ def test_reach_check(plan):
 
     piece, mp = plan
     assert reach_violations(mp) == []
-    far = motion_plan_for_piece(piece, 2680.0, CellFrames(piece_xy=(0.85, 0.6)))  # near the table's far edge
+    far = motion_plan_for_piece(piece, 2680.0, CellFrames(piece_xy=(0.85, 0.6), mark_layout=False))  # near the table's far edge
     bad = reach_violations(far)
     assert bad and all(e > 0 for _, e in bad)
     # what is flagged is on the station (base 1), the die stays in reach

@@ -51,7 +51,7 @@ def test_reach_check_agrees_with_the_twins_ik():
     p = sample_piece()
     p = dataclasses.replace(p, folds=tuple(dataclasses.replace(f, robot_ok=True) for f in p.folds))
     for xy in ((0.2, 0.25), (0.85, 0.6)):
-        mp = motion_plan_for_piece(p, 2680.0, CellFrames(piece_xy=xy))
+        mp = motion_plan_for_piece(p, 2680.0, CellFrames(piece_xy=xy, mark_layout=False))
         flagged = {i for i, _ in reach_violations(mp)}
         tools = {f.index: f for f in mp.tools}
         bases = {f.index: f for f in mp.bases}
@@ -71,3 +71,38 @@ def test_reach_check_agrees_with_the_twins_ik():
         assert flagged <= fails
         if xy == (0.85, 0.6):
             assert flagged
+
+
+def test_relocated_marks_are_reached_by_the_twins_ik():
+    """A 1 m strip whose marks the arm cannot reach at the nominal pose: the marking layout lays it
+    elsewhere on the table; the twin's IK (independent of the wrist-distance check) reaches every
+    marking pose."""
+    pytest.importorskip("twin.comms.backend")
+    import numpy as np
+
+    from twin.comms.backend import make_backend, matrix_to_pose, pose_to_matrix
+    from twin.fab.piece import plan_piece
+
+    p = plan_piece("L1", "aluminium", 0.0008, ((0.0, 0.0), (1.0, 0.0), (1.0, 0.3), (0.0, 0.3)),
+                   [(((0.0, 0.15), (1.0, 0.15)), "valley", math.radians(8))],
+                   joint_edges=(((0.0, 0.0), (1.0, 0.0)), ((1.0, 0.3), (0.0, 0.3))))
+    mp = motion_plan_for_piece(p, 2680.0)
+    assert mp.notes and mp.notes[0].startswith("marking: laid at")
+    be = make_backend("mujoco")
+    tools = {f.index: f for f in mp.tools}
+    bases = {f.index: f for f in mp.bases}
+    q = be.joint_positions()
+    n = 0
+    for m in mp.moves:
+        if m.position is None or "mark" not in m.comment:
+            continue
+        T = (pose_to_matrix(np.array(bases[m.base].position), np.array(bases[m.base].quat_wxyz))
+             @ pose_to_matrix(np.array(m.position), np.array(m.quat_wxyz))
+             @ np.linalg.inv(pose_to_matrix(np.array(tools[m.tool].position), np.array(tools[m.tool].quat_wxyz))))
+        try:  # from the previous pose (a LIN between marks), else from home (a PTP)
+            q = be.ik(*matrix_to_pose(T), q)
+        except Exception:
+            q = be.ik(*matrix_to_pose(T), np.array(mp.home))
+        assert q is not None, m.comment
+        n += 1
+    assert n == 3 * len(p.mark)

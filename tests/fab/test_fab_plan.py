@@ -55,7 +55,11 @@ def test_package_files(package, ff):
         moves, io = run_src((package / "krl" / f"{name}.src").read_text(),
                             parse_dat((package / "krl" / f"{name}.dat").read_text()))
         assert len(moves) == len(mp.moves) and mp.piece_id == p.piece_id
-        assert sum(1 for e in io if e == ("out", 2, True)) == len(p.mark)  # one punch per mark
+        # one punch per mark, but for marks beyond the arm in every placement (left to the operator)
+        hand = next((x for x in mp.notes if x.startswith("marks by hand")), "")
+        by_hand = hand.count(" too far)") + hand.count("one more set-up)")
+        assert sum(1 for e in io if e == ("out", 2, True)) == len(p.mark) - by_hand
+        assert all(x in p.notes for x in mp.notes)  # the motion plan's handling notes are in plan.json
         for f in p.folds:
             assert f.target_angle_rad > 0 and f.compensated_angle_rad > f.target_angle_rad
     assert "<svg" in (package / "cutlist.html").read_text()

@@ -148,7 +148,12 @@ def _cmd_plan(args: argparse.Namespace) -> int:
               f"({summary['robot_folds']} robot, {summary['manual_folds']} manual), {summary['bolts']} bolts "
               f"(holes pair within {summary['max_hole_pair_error_mm']:.2f} mm)"
               + (f"; {summary['unbolted_joints']} joints without room for a bolt (plan.json extra.unbolted_joints)"
-                 if summary.get("unbolted_joints") else ""))
+                 if summary.get("unbolted_joints") else "")
+              + (f"; {summary['marking_relocated']} pieces laid elsewhere on the station for marking"
+                 if summary.get("marking_relocated") else "")
+              + (f"; marks by hand on {len(summary['marks_by_hand'])} pieces" if summary.get("marks_by_hand") else "")
+              + (f"; {len(summary['out_of_reach'])} pieces with targets beyond the arm" if summary.get("out_of_reach")
+                 else ""))
     return 0
 
 

@@ -148,6 +148,9 @@ def run(ctx) -> None:
     rows = _bending_table()
     write_json_atomic(out / "bending.json", {"dies": [d.to_dict() for d in (plan.dies or (plan.tooling,))],
                                              "folds_90deg": rows})
+    from twin.records import FabPlan, read_json
+
+    plan = FabPlan.from_dict(read_json(out / "FAB" / "plan.json"))  # with the motion plans' handling notes
     ctx.state["fab"] = {"dir": out / "FAB", "plan": plan}
     used: dict[str, int] = {}
     for p in plan.pieces:

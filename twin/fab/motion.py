@@ -45,6 +45,8 @@ from dataclasses import dataclass
 
 from twin.constants import GRAVITY
 from twin.fab.krl import krl_name
+from twin.fab.poses import (MarkingLayout, MarkSetup, _radial, _rot2, _wrap, _yaw_of, marking_layout,  # noqa: F401
+                            quat_axis, quat_mul, reach_violations, tool_down)
 from twin.records.cell import cell_geometry
 from twin.records.fab import Frame, IOEvent, MotionPlan, Move, PiecePlan, RSISegment
 from twin.stock.geometry import polygon_area
@@ -59,41 +61,6 @@ IO = {"vacuum_out": 1, "marker_out": 2, "lamp_out": 3, "vacuum_ok_in": 1, "opera
 HOME_AXES = (0.0, -math.pi / 2, math.pi / 2, 0.0, math.pi / 2, 0.0)
 
 
-def quat_axis(axis: str, angle: float) -> tuple[float, float, float, float]:
-    """Unit quaternion (w-first) of a rotation by ``angle`` (rad) about ``"x"``, ``"y"`` or ``"z"``."""
-    c, s = math.cos(angle / 2), math.sin(angle / 2)
-    return {"x": (c, s, 0.0, 0.0), "y": (c, 0.0, s, 0.0), "z": (c, 0.0, 0.0, s)}[axis]
-
-
-def quat_mul(a, b) -> tuple[float, float, float, float]:
-    """Hamilton product ``a * b`` (w-first)."""
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return (aw * bw - ax * bx - ay * by - az * bz,
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw)
-
-
-def tool_down(yaw: float, tilt_x: float = 0.0) -> tuple[float, float, float, float]:
-    """TCP orientation ``Rz(yaw) Ry(90 deg)``: the tool (TCP x) points down, TCP z is horizontal
-    at ``yaw`` and TCP y at ``yaw + 90 deg`` (KUKA ``A yaw, B 90, C 0``); ``tilt_x`` then rotates
-    the whole about the base x axis (rad)."""
-    q = quat_mul(quat_axis("z", yaw), quat_axis("y", math.pi / 2))
-    if tilt_x:
-        q = quat_mul(quat_axis("x", tilt_x), q)
-    return q
-
-
-def _yaw_of(q) -> float:
-    w, _, _, z = q
-    return 2.0 * math.atan2(z, w)
-
-
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2 * math.pi) - math.pi
-
-
 @dataclass(frozen=True)
 class CellFrames:
     """Frames and motion parameters of the cell (m, rad, m/s).
@@ -103,7 +70,13 @@ class CellFrames:
         folding: die frame in the robot base (a rotation about z only).
         tools: ``MARKER``, ``SUCTION``, ``PUNCH`` TCPs in ``$FLANGE`` (KUKA: x out of the flange).
         piece_xy: nominal place of the piece's centre (its cut outline's centroid) on the
-            station (m); its yaw is chosen per piece for the gripper's posture.
+            station (m); its yaw is chosen per piece for the gripper's posture.  For marking the
+            piece may lie elsewhere on the table, turned, or in two set-ups, so that the marker
+            reaches every mark (:func:`twin.fab.poses.marking_layout`).
+        table: the station table ``(x0, y0, x1, y1)`` (station frame, m; the tracking station
+            model's table top) the piece must lie on; ``None``: no limit.
+        mark_layout: search the marking placement (``False``: mark at the nominal pose, reach
+            or not, e.g. to test the reach check).
         clearance: approach height above a surface (m).
         travel_vel, travel_acc: PTP fractions of the axis limits.
         lin_vel, lin_acc: approach LIN speed (m/s) and acceleration (m/s^2).
@@ -130,6 +103,8 @@ class CellFrames:
         Frame(3, "PUNCH", (0.1757, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0)),
     )
     piece_xy: tuple[float, float] = (0.20, 0.25)
+    table: tuple[float, float, float, float] | None = cell_geometry().station_table
+    mark_layout: bool = True
     clearance: float = 0.05
     travel_vel: float = 0.3
     travel_acc: float = 0.5
@@ -161,18 +136,6 @@ def _die_base(name: str, cell: CellFrames) -> Frame:
     names = [d.name for d in DIE_SET]
     k = names.index(name) if name in names else len(names) + (sum(map(ord, name)) % 8)
     return Frame(3 + k, krl_name(f"DIE_{name}")[:19], cell.folding.position, cell.folding.quat_wxyz)
-
-
-def _rot2(p, yaw):
-    c, s = math.cos(yaw), math.sin(yaw)
-    return (c * p[0] - s * p[1], s * p[0] + c * p[1])
-
-
-def _radial(base: Frame, p) -> float:
-    """Yaw (in ``base``) of the horizontal direction from the robot's A1 axis to point ``p`` of ``base``."""
-    by = _yaw_of(base.quat_wxyz)
-    wx, wy = _rot2(p, by)
-    return _wrap(math.atan2(base.position[1] + wy, base.position[0] + wx) - by)
 
 
 def _centroid(poly) -> tuple[float, float]:
@@ -251,19 +214,46 @@ def motion_plan_for_piece(piece: PiecePlan, density: float, cell: CellFrames = D
 
     add("ptp", "MARKER", trk, axes=HOME_AXES, comment="home", nm="XHOME")
 
-    # ---- marking, camera-corrected
+    # ---- marking, camera-corrected; where the piece lies for it: twin.fab.poses.marking_layout
+    mark_notes: list[str] = []
     if piece.mark:
-        k0 = len(moves)
-        for k, m in enumerate(piece.mark):
-            x, y = on_station(m)
-            q = tool_down(_wrap(_radial(trk, (x, y)) + math.pi))  # marker: TCP z points back to the robot
-            add("ptp" if k == 0 else "lin", "MARKER", trk, (x, y, t + cell.clearance), q, comment=f"above mark {k + 1}")
-            add("lin", "MARKER", trk, (x, y, t), q, vel=cell.contact_vel, comment=f"on mark {k + 1}")
-            event("marker", IO["marker_out"], True, dwell=0.1)
-            event("marker", IO["marker_out"], False)
-            add("lin", "MARKER", trk, (x, y, t + cell.clearance), q, comment=f"off mark {k + 1}")
-        segs.append(RSISegment(k0, len(moves) - 1, movecorr=True,
-                               reason=f"marker pose of piece {piece.piece_id} (marking)"))
+        marker = next(f for f in cell.tools if f.name == "MARKER")
+        lay = (marking_layout(piece.mark, piece.cut, (cx, cy), (px, py), piece_yaw, trk, marker, t, cell.clearance,
+                              cell.table) if cell.mark_layout
+               else MarkingLayout((MarkSetup((px, py), piece_yaw, tuple(range(len(piece.mark)))),)))
+        if lay.reason:
+            mark_notes.append(f"marking: {lay.reason}")
+        if lay.by_hand:
+            mark_notes.append("marks by hand (beyond the arm): " + ", ".join(
+                f"{i + 1} ({e * 1e3:.0f} mm too far)" if e > 0 else f"{i + 1} (would need one more set-up)"
+                for i, e in lay.by_hand))
+        first = True
+        for si, su in enumerate(lay.setups):
+            if not su.marks:
+                continue
+            if not first:
+                add("ptp", "MARKER", trk, axes=HOME_AXES, nm=f"XHOME_TURN{si}",
+                    comment=f"home: the operator turns the piece {math.degrees(_wrap(su.yaw - lay.setups[si - 1].yaw)):+.0f} "
+                            f"deg, centre to ({su.xy[0]:.2f}, {su.xy[1]:.2f}) m on the table (camera locates it again)")
+                event("operator", IO["lamp_out"], True, wait_in=IO["operator_ok_in"])
+                event("operator", IO["lamp_out"], False)
+            k0 = len(moves)
+            cs, sn = math.cos(su.yaw), math.sin(su.yaw)
+            for j, k in enumerate(su.marks):
+                m = piece.mark[k]
+                x = su.xy[0] + cs * (m[0] - cx) - sn * (m[1] - cy)
+                y = su.xy[1] + sn * (m[0] - cx) + cs * (m[1] - cy)
+                q = tool_down(_wrap(_radial(trk, (x, y)) + math.pi))  # marker: TCP z points back to the robot
+                add("ptp" if j == 0 else "lin", "MARKER", trk, (x, y, t + cell.clearance), q,
+                    comment=f"above mark {k + 1}")
+                add("lin", "MARKER", trk, (x, y, t), q, vel=cell.contact_vel, comment=f"on mark {k + 1}")
+                event("marker", IO["marker_out"], True, dwell=0.1)
+                event("marker", IO["marker_out"], False)
+                add("lin", "MARKER", trk, (x, y, t + cell.clearance), q, comment=f"off mark {k + 1}")
+            segs.append(RSISegment(k0, len(moves) - 1, movecorr=True,
+                                   reason=f"marker pose of piece {piece.piece_id} (marking"
+                                          + (f", set-up {si + 1}" if len(lay.setups) > 1 else "") + ")"))
+            first = False
         turned = bool(robot_folds) and robot_folds[0].direction == "mountain"
         add("ptp", "MARKER", trk, axes=HOME_AXES, nm="XHOME_CUT",
             comment="home: cut and drill by hand, put the piece back" + (" turned over" if turned else ""))
@@ -370,7 +360,7 @@ def motion_plan_for_piece(piece: PiecePlan, density: float, cell: CellFrames = D
     used = sorted({_die_name(f, cell) for f in robot_folds})
     comment = (f"piece {piece.piece_id}: {len(piece.mark)} marks, {len(robot_folds)} robot folds"
                + (f" on die{'s' if len(used) > 1 else ''} {', '.join(used)}" if used else "")
-               + (f"; folds {', '.join(map(str, manual))} are manual (force beyond the robot)" if manual else ""))
+               + (f"; folds {', '.join(map(str, manual))} are manual (the plan says why)" if manual else ""))
     return MotionPlan(
         name=name or krl_name(piece.piece_id, "P"),
         piece_id=piece.piece_id,
@@ -380,59 +370,6 @@ def motion_plan_for_piece(piece: PiecePlan, density: float, cell: CellFrames = D
         io_events=tuple(events),
         rsi_segments=tuple(segs),
         home=HOME_AXES,
-        comment=comment,
+        comment=comment + "".join(f"\n{x}" for x in mark_notes),
+        notes=tuple(mark_notes),
     )
-
-
-def _qrot(q, v):
-    w, x, y, z = q
-    # v' = q v q*
-    ix = w * v[0] + y * v[2] - z * v[1]
-    iy = w * v[1] + z * v[0] - x * v[2]
-    iz = w * v[2] + x * v[1] - y * v[0]
-    iw = -x * v[0] - y * v[1] - z * v[2]
-    return (ix * w + iw * -x + iy * -z - iz * -y,
-            iy * w + iw * -y + iz * -x - ix * -z,
-            iz * w + iw * -z + ix * -y - iy * -x)
-
-
-def _qconj(q):
-    return (q[0], -q[1], -q[2], -q[3])
-
-
-def reach_violations(plan: MotionPlan, robot=None) -> list[tuple[int, float]]:
-    """Cartesian moves whose wrist centre lies beyond the arm's reach: ``[(move index, excess m)]``.
-
-    A necessary condition only (the twin's IK decides): the flange pose is the target times the
-    inverse tool frame, the wrist centre (A5) lies ``x_A6`` behind the flange along ``$FLANGE`` x,
-    and it must be within ``x_A3 + |(x_A5, z_A4)|`` of the A2 axis (the arm stretched out); A2
-    sits ``x_A2`` out from the A1 axis toward the wrist, ``z_A1`` up.
-    ``robot``: a :class:`twin.records.RobotSpec` (default KR 6 R900 sixx).
-    """
-    if robot is None:
-        from twin.fab.robot import kr6_r900_sixx
-
-        robot = kr6_r900_sixx()
-    o = {name: (dx, dy, dz) for name, dx, dy, dz in robot.joint_origins}
-    arm = o["A3"][0] + math.hypot(o["A5"][0], o["A4"][2])
-    x_a6 = o["A6"][0]
-    tools = {f.index: f for f in plan.tools}
-    bases = {f.index: f for f in plan.bases}
-    out = []
-    for i, m in enumerate(plan.moves):
-        if m.position is None:
-            continue
-        b, tl = bases[m.base], tools[m.tool]
-        q_w = quat_mul(b.quat_wxyz, m.quat_wxyz)  # TCP orientation in the world
-        p_w = tuple(bp + r for bp, r in zip(b.position, _qrot(b.quat_wxyz, m.position)))
-        q_f = quat_mul(q_w, _qconj(tl.quat_wxyz))  # flange orientation
-        off = _qrot(q_f, tl.position)
-        flange = tuple(p - d for p, d in zip(p_w, off))
-        fx = _qrot(q_f, (1.0, 0.0, 0.0))
-        wrist = tuple(f - x_a6 * e for f, e in zip(flange, fx))
-        a1 = math.atan2(wrist[1], wrist[0])
-        a2 = (o["A2"][0] * math.cos(a1), o["A2"][0] * math.sin(a1), o["A1"][2])
-        d = math.dist(wrist, a2)
-        if d > arm:
-            out.append((i, d - arm))
-    return out

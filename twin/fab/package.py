@@ -4,13 +4,17 @@
 ``krl/<NAME>.src`` + ``.dat`` + ``<NAME>.motion.json`` (the :class:`twin.records.MotionPlan` the
 program was generated from; NAME is the piece id made a KRL identifier, e.g. ``S00-001`` ->
 ``S00_001``), ``assembly.json`` and ``cutlist.html``.  The summary names the pieces whose
-programs have targets beyond the arm's reach, with how many (:func:`twin.fab.motion.reach_violations`).  Everything is written into a temporary
+programs have targets beyond the arm's reach, with how many (:func:`twin.fab.motion.reach_violations`),
+how many pieces are laid elsewhere on the station (or marked in two set-ups) so the marker reaches
+them, and any marks left to the operator (:func:`twin.fab.poses.marking_layout`); those notes go
+into the pieces' ``notes`` in ``plan.json`` too.  Everything is written into a temporary
 sibling directory that replaces ``FAB`` only when complete, so a failed command leaves the
 previous package (or nothing) behind.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import shutil
 import tempfile
 from pathlib import Path
@@ -173,15 +177,28 @@ def write_package(plan: FabPlan, ff: FormFound | None, bolts: list[Bolt], out: s
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
     try:
-        write_json_atomic(tmp / "plan.json", plan.to_dict())
         n_krl = 0
-        out_of_reach = {}
+        out_of_reach, relocated, by_hand = {}, {}, {}
+        motions = []
         for p in plan.pieces:
-            write_piece_dxf(p, tmp / "dxf" / f"{file_stem(p.piece_id)}.dxf")
             mp = motion_plan_for_piece(p, get_material(p.metal).density)
             far = reach_violations(mp)
             if far:
                 out_of_reach[p.piece_id] = len(far)
+            for note in mp.notes:
+                if note.startswith("marking: "):
+                    relocated[p.piece_id] = note[len("marking: "):]
+                elif note.startswith("marks by hand"):
+                    by_hand[p.piece_id] = note
+            motions.append(mp)
+        # the motion plans' handling notes (a piece laid elsewhere on the station, marks by hand) go
+        # into the plan too, for the workshop and the rehearsal
+        plan = dataclasses.replace(plan, pieces=tuple(
+            dataclasses.replace(p, notes=p.notes + tuple(n for n in mp.notes if n not in p.notes)) if mp.notes else p
+            for p, mp in zip(plan.pieces, motions)))
+        write_json_atomic(tmp / "plan.json", plan.to_dict())
+        for p, mp in zip(plan.pieces, motions):
+            write_piece_dxf(p, tmp / "dxf" / f"{file_stem(p.piece_id)}.dxf")
             write_krl(mp, tmp / "krl")
             write_json_atomic(tmp / "krl" / f"{mp.name}.motion.json", mp.to_dict())
             n_krl += 1
@@ -215,5 +232,8 @@ def write_package(plan: FabPlan, ff: FormFound | None, bolts: list[Bolt], out: s
         "unbolted_joints": len(plan.extra.get("unbolted_joints", ())),
         "krl_programs": n_krl,
         "out_of_reach": out_of_reach,
+        "marking_relocated": len(relocated),
+        "marks_by_hand": by_hand,
+        "strokes": sum(len(f.strokes) for f in folds if f.robot_ok),
         "out": str(out),
     }

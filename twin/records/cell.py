@@ -6,8 +6,9 @@ the layer every stage may import:
 * station frames, die pose and robot base: ``scenes/fabrication_cell/cell.toml``
   (:data:`CELL_TOML`), read by :func:`load_cell` into a :class:`CellGeometry`;
 * the punch blade's length: the end effector model's ``punch_tip`` edge
-  (``models/end_effector/end_effector.xml``, :func:`punch_blade_length`), so the model stays
-  the only place of that number.
+  (``models/end_effector/end_effector.xml``, :func:`punch_blade_length`), and the station
+  table's extent: the tracking station model's ``table_top`` (:func:`station_table`), so the
+  models stay the only place of those numbers.
 
 :func:`cell_geometry` is the cached default.  Frames: world = the robot foot, z up (m, rad).
 Only the standard library is used (tomllib, xml.etree).
@@ -25,13 +26,16 @@ from pathlib import Path
 from twin.errors import ConfigError
 from twin.records._base import Record
 
-__all__ = ["CELL_TOML", "END_EFFECTOR_XML", "CellGeometry", "load_cell", "cell_geometry", "punch_blade_length"]
+__all__ = ["CELL_TOML", "END_EFFECTOR_XML", "STATION_XML", "CellGeometry", "load_cell", "cell_geometry",
+           "punch_blade_length", "station_table"]
 
 _ROOT = Path(__file__).resolve().parents[2]
 #: The cell's geometry file.
 CELL_TOML = _ROOT / "scenes" / "fabrication_cell" / "cell.toml"
 #: The end effector model (the punch blade's length is its ``punch_tip`` geom).
 END_EFFECTOR_XML = _ROOT / "models" / "end_effector" / "end_effector.xml"
+#: The tracking station model (its ``table_top`` geom is the table pieces lie on).
+STATION_XML = _ROOT / "models" / "tracking_station" / "tracking_station.xml"
 
 
 @dataclass(frozen=True)
@@ -46,6 +50,7 @@ class CellGeometry(Record):
         die_position: die frame origin (on the fold line at the shoulder tops), shape (3,) (m).
         die_yaw: the die frame's rotation about z (rad); the die's x axis is the fold line.
         punch_blade_m: length of the punch blade's working edge (m).
+        station_table: the station's table top ``(x0, y0, x1, y1)`` in the station frame (m).
         source: the files the values came from.
     """
 
@@ -58,6 +63,7 @@ class CellGeometry(Record):
     die_position: tuple[float, float, float]
     die_yaw: float
     punch_blade_m: float
+    station_table: tuple[float, float, float, float] = (0.0, 0.0, 1.2, 0.8)
     source: str = ""
 
     def relative(self, p: tuple[float, float, float]) -> tuple[float, float, float]:
@@ -65,14 +71,34 @@ class CellGeometry(Record):
         return tuple(float(a - b) for a, b in zip(p, self.robot_base))  # type: ignore[return-value]
 
 
+def _geoms(path: Path, what: str):
+    try:
+        return ET.parse(path).getroot().iter("geom")
+    except (OSError, ET.ParseError) as exc:
+        raise ConfigError(f"{path}: cannot read the {what} model ({exc})") from None
+
+
+def station_table(path: str | Path = STATION_XML) -> tuple[float, float, float, float]:
+    """``(x0, y0, x1, y1)`` (m, station frame) of the tracking station's ``table_top`` box."""
+    path = Path(path)
+    for g in _geoms(path, "tracking station"):
+        if g.get("name") == "table_top":
+            try:
+                pos = [float(x) for x in (g.get("pos") or "0 0 0").split()]
+                size = [float(x) for x in (g.get("size") or "").split()]
+            except ValueError:
+                pos, size = [], []
+            if len(pos) == 3 and len(size) == 3 and size[0] > 0 and size[1] > 0:
+                return (pos[0] - size[0], pos[1] - size[1], pos[0] + size[0], pos[1] + size[1])
+            raise ConfigError(f"{path}: geom table_top has pos={g.get('pos')!r} size={g.get('size')!r}; "
+                              "expected a box (three numbers each)")
+    raise ConfigError(f"{path}: no geom named table_top (the station's table)")
+
+
 def punch_blade_length(path: str | Path = END_EFFECTOR_XML) -> float:
     """Length (m) of the punch's working edge: the ``punch_tip`` capsule of the end effector model."""
     path = Path(path)
-    try:
-        root = ET.parse(path).getroot()
-    except (OSError, ET.ParseError) as exc:
-        raise ConfigError(f"{path}: cannot read the end effector model ({exc})") from None
-    for g in root.iter("geom"):
+    for g in _geoms(path, "end effector"):
         if g.get("name") == "punch_tip":
             try:
                 v = [float(x) for x in (g.get("fromto") or "").split()]
@@ -101,7 +127,8 @@ def _num(tab: dict, key: str, where: str) -> float:
     return float(v)
 
 
-def load_cell(path: str | Path = CELL_TOML, end_effector: str | Path = END_EFFECTOR_XML) -> CellGeometry:
+def load_cell(path: str | Path = CELL_TOML, end_effector: str | Path = END_EFFECTOR_XML,
+              station: str | Path = STATION_XML) -> CellGeometry:
     """The :class:`CellGeometry` of a cell file (format: ``scenes/fabrication_cell/cell.toml``).
 
     Raises :class:`twin.errors.ConfigError` naming the file, table and key of a missing or bad value.
@@ -128,7 +155,9 @@ def load_cell(path: str | Path = CELL_TOML, end_effector: str | Path = END_EFFEC
         die_position=_vec3(f, "die_position", f"{path} [folding_station]"),
         die_yaw=math.radians(_num(f, "die_yaw_deg", f"{path} [folding_station]")),
         punch_blade_m=punch_blade_length(end_effector),
-        source=f"{path.name}; punch blade: {Path(end_effector).name} geom punch_tip",
+        station_table=station_table(station),
+        source=f"{path.name}; punch blade: {Path(end_effector).name} geom punch_tip; table: "
+               f"{Path(station).name} geom table_top",
     )
 
 

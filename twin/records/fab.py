@@ -398,6 +398,9 @@ class MotionPlan(Record):
         rsi_segments: camera-corrected move ranges (non-overlapping).
         home: joint angles of the home pose (rad), the first and last move's target.
         comment: header text (what the program does).
+        notes: what the workshop must know beyond the moves: a piece laid elsewhere on the
+            station or marked in two set-ups so the arm reaches it, marks left to the operator
+            (each with its reason).
     """
 
     SCHEMA = "twin.motion_plan/1"
@@ -411,3 +414,4 @@ class MotionPlan(Record):
     rsi_segments: tuple[RSISegment, ...] = ()
     home: tuple[float, float, float, float, float, float] | None = None
     comment: str = ""
+    notes: tuple[str, ...] = ()

@@ -1,0 +1,70 @@
+"""Marking a piece the arm cannot reach at its nominal pose (twin.fab.poses.marking_layout)."""
+
+import math
+
+import pytest
+
+from twin.fab import poses
+from twin.fab.motion import DEFAULT_CELL, IO, CellFrames, motion_plan_for_piece, reach_violations
+from twin.fab.piece import plan_piece
+
+# a 1.0 x 0.3 m canopy-sized strip, marks all along its edges
+LONG = ((0.0, 0.0), (1.0, 0.0), (1.0, 0.3), (0.0, 0.3))
+
+
+def _long_piece():
+    return plan_piece("L1", "aluminium", 0.0008, LONG, [(((0.0, 0.15), (1.0, 0.15)), "valley", math.radians(8))],
+                      joint_edges=(((0.0, 0.0), (1.0, 0.0)), ((1.0, 0.3), (0.0, 0.3))))
+
+
+def test_vectorised_marker_reach_equals_the_pose_by_pose_check():
+    cache = poses._arm(None)
+    trk, tool = DEFAULT_CELL.tracking, DEFAULT_CELL.tools[0]
+    pts = [(0.1, 0.2), (0.5, -0.3), (-0.4, 0.6), (0.0, 0.0)]
+    got = poses._marker_ok(pts, (0.3, 0.2), 0.7, trk, tool, 0.001, 0.05, cache)
+    c, s = math.cos(0.7), math.sin(0.7)
+    for (px, py), g in zip(pts, got):
+        x, y = 0.3 + c * px - s * py, 0.2 + s * px + c * py
+        q = poses.tool_down(poses._wrap(poses._radial(trk, (x, y)) + math.pi))
+        wx, wy = trk.position[0] + y, trk.position[1] - x  # the station frame is turned -90 deg
+        inner = poses.MIN_TCP_RADIUS_M - math.hypot(wx, wy)
+        outer = max(poses.wrist_excess(trk, tool, (x, y, z), q) for z in (0.001, 0.051))
+        assert g == pytest.approx(max(inner, outer), abs=1e-12)
+
+
+def test_long_piece_is_laid_where_the_marker_reaches_every_mark():
+    p = _long_piece()
+    nominal = motion_plan_for_piece(p, 2680.0, CellFrames(mark_layout=False))
+    far = reach_violations(nominal)
+    assert far and all("mark" in nominal.moves[i].comment for i, _ in far)  # the nominal pose fails
+    mp = motion_plan_for_piece(p, 2680.0)
+    assert reach_violations(mp) == []
+    assert mp.notes and mp.notes[0].startswith("marking: laid at") and "marks by hand" not in " ".join(mp.notes)
+    # every mark punched once, each on the station table (inside the tracking station model's top)
+    on = [m for m in mp.moves if m.comment.startswith("on mark")]
+    assert len(on) == len(p.mark)
+    assert sum(1 for e in mp.io_events if e.output == IO["marker_out"] and e.value) == len(p.mark)
+    x0, y0, x1, y1 = DEFAULT_CELL.table
+    assert all(x0 <= m.position[0] <= x1 and y0 <= m.position[1] <= y1 for m in on)
+
+
+def test_two_set_ups_and_marks_by_hand_when_nothing_else_reaches():
+    # with the piece held at the nominal place (no table to move it on), only turning it helps:
+    # some marks at one yaw, the others after turning; what no set-up reaches is left to the operator
+    p = _long_piece()
+    tip = DEFAULT_CELL.piece_xy
+    cell = CellFrames(table=None)
+    lay = poses.marking_layout(p.mark, p.cut, poses_centre(p), tip, 0.0, cell.tracking, cell.tools[0],
+                               p.thickness, cell.clearance, None)
+    done = [i for s in lay.setups for i in s.marks]
+    assert sorted(done + [i for i, _ in lay.by_hand]) == list(range(len(p.mark)))  # each mark once
+    assert 2 <= len(lay.setups) <= poses.MAX_SETUPS and len({s.yaw for s in lay.setups}) == len(lay.setups)
+    mp = motion_plan_for_piece(p, 2680.0, cell)
+    assert reach_violations(mp) == [] or all("mark" not in mp.moves[i].comment for i, _ in reach_violations(mp))
+    assert any(m.comment.startswith("home: the operator turns the piece") for m in mp.moves)
+
+
+def poses_centre(p):
+    from twin.fab.motion import _centroid
+
+    return _centroid(p.cut)
