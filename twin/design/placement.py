@@ -252,6 +252,7 @@ class _Options:
         self.key = (g * 10.0 + w0)[order]
         self.ci, self.rot, self.mir = ci[order], rot[order], mir[order]
         self.w0, self.w1 = w0[order], w1[order]
+        self.dw = self.w1 - self.w0
         self.asym = (left - right)[order]  # > 0: the left long side is longer
         self.L = cand.length[self.ci]
         self.f = cand.depth_f[self.ci]
@@ -331,38 +332,37 @@ def _slot_options(opts: _Options, spec: StripSpec, sarr, t: float, mode: str, ta
             idx = np.arange(int(lens.sum())) + np.repeat(starts - offs, lens)
     else:
         idx = np.arange(len(opts.w0))
-    idx = idx[avail[opts.ci[idx]]]
+    # every rule on the whole window, then one selection (fewer small-array copies)
     f = opts.f[idx]
     r0 = np.sqrt(h2_0 + (h_0 * f) ** 2)
     d = opts.w0[idx] - r0
-    ok = (d >= -rules.tol_w) & (d <= rules.width_trim)
+    ok = avail[opts.ci[idx]] & (d >= -rules.tol_w) & (d <= rules.width_trim)
     if spec.long_side != 0:
         a = opts.asym[idx]
         ok &= ~((np.abs(a) > rules.tol_l / 2) & (np.sign(a) != -spec.long_side))
-    idx, f, r0 = idx[ok], f[ok], r0[ok]
     L = opts.L[idx]
     Ls = spec.length if end is None else end
     if mode == "last":
-        ok = t + L >= Ls
+        ok &= t + L >= Ls
         ell = np.full(L.shape, Ls - t)
     elif mode == "free":
         last = t + L >= Ls
-        ok = last | ((t + L < Ls - rules.min_len) & (L >= rules.min_len))
+        ok &= last | ((t + L < Ls - rules.min_len) & (L >= rules.min_len))
         ell = np.where(last, Ls - t, L)
     else:
         ell_star = target + rules.overlap / 2 - t
-        ok = (L >= ell_star - rules.tol_l) & (L <= ell_star + rules.max_trim)
+        ok &= (L >= ell_star - rules.tol_l) & (L <= ell_star + rules.max_trim)
         ell = np.minimum(L, ell_star)
-    idx, f, L, ell, r0 = idx[ok], f[ok], L[ok], ell[ok], r0[ok]
-    if idx.size == 0:
+    if not ok.any():
         return empty
     frac = np.minimum(np.maximum(ell / L, 0.0), 1.0)
-    w_end = opts.w0[idx] + (opts.w1[idx] - opts.w0[idx]) * frac
+    w_end = opts.w0[idx] + opts.dw[idx] * frac
     te = t + ell
     r1 = np.sqrt(np.interp(te, st, half2) + (np.interp(te, st, hh) * f) ** 2)
     d = w_end - r1
-    ok = (d >= -rules.tol_w) & (d <= rules.width_trim)
-    return idx[ok], ell[ok], r0[ok], r1[ok]
+    ok &= (d >= -rules.tol_w) & (d <= rules.width_trim)
+    sel = np.flatnonzero(ok)
+    return idx[sel], ell[sel], r0[sel], r1[sel]
 
 
 _EMPTY = (np.zeros(0, dtype=int), np.zeros(0), np.zeros(0), np.zeros(0))
