@@ -431,3 +431,35 @@ def test_split_transition_joints_pair_the_strips_across_the_station():
     assert all(abs((hi - lo) - (specs[j].seam_b[1] - specs[j].seam_b[0])) < 1e-12 for _, j, lo, hi in tr)
     left, right = neighbours(specs)
     assert left == [[], [0], [], [2], [3], [4]] and right[0] == [1] and right[3] == [4]
+
+
+def test_complete_backtracking_finds_what_the_ranked_beam_cuts_off():
+    """Beam 1 and a priority that ranks A first: A leaves 0.33 m no piece can end (a 0.2 m
+    piece would end within min_len of the strip end), so the ranked search fails; the
+    complete pass tries every option and finds B, C, A."""
+    sp = [strip(0, length=1.0, width=0.15)]
+    pieces = [rect("A", 0.70, 0.15), rect("B", 0.20, 0.15), rect("C", 0.20, 0.15)]
+    cand = build_candidates(pieces, None, allow_partition=False)
+    params = GroupingParams(improve=False, beam=1, priorities={"A": -100.0}, complete=False)
+    se = _Search(sp, cand, RULES, params)
+    assert not se.run()
+    se = _Search(sp, cand, RULES, params)
+    assert se.run(complete=True)
+    order = [cand.keys[se.opts.ci[p.opt]] for p in se.strips[0]]
+    assert order[-1] == "A" and sorted(order) == ["A", "B", "C"]
+    assert not search(sp, cand, RULES, params).ok
+    assert search(sp, cand, RULES, replace(params, complete=True)).ok
+
+
+def test_stock_memo_follows_the_stock_content():
+    from twin.design.grouping import _candidates, _classified, _stock_key
+
+    pieces = [rect("A", 0.70, 0.30), rect("B", 0.50, 0.30)]
+    k = _stock_key(pieces)
+    cls = _classified(pieces, k)
+    assert _classified(list(pieces), _stock_key(list(pieces))) is cls  # same content: memo hit
+    c1 = _candidates(pieces, cls, True, k)
+    assert not c1.thickness.flags.writeable  # shared between calls: read-only
+    thicker = [pieces[0], replace(pieces[1], thickness=0.002)]  # same ids, other sheet
+    c2 = _candidates(thicker, _classified(thicker, _stock_key(thicker)), True, _stock_key(thicker))
+    assert c2 is not c1 and c2.thickness.max() == pytest.approx(0.002)
