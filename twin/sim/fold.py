@@ -29,13 +29,18 @@ fab's 21-piece synthetic plan, 60 folds, in the plan's order):
   sectional tooling.
 * **Collision geometry of those two faces only over the tooling's footprint** (the die's
   width + 5 mm, the fold's length + 5 mm; masses and inertias of the whole faces): the
-  rest of them cannot reach the sectional die or the punch.  This is also what makes the
-  contacts clean: a concave face's collision mesh is a triangulation, and with the whole
-  triangulated faces one fold (0.5 mm copper, 5°) still loaded 2.2° deep (0.01° with
-  gravity off; the cause was not isolated further); with the clipped, mostly convex
-  footprint piece it loads within 0.2°.
+  rest of them cannot reach the sectional die or the punch.
+* **No slivers in the collision pieces** (:func:`twin.sim.sheet._convex_parts`): a concave
+  face (or its footprint piece) is split into convex parts merged from its constrained
+  Delaunay triangles.  With the plain triangulation, long slivers (6 × 218 mm on fab's
+  multi-die canopy plan) lay under the punch, and MuJoCo's convex collision of the punch's
+  capsule with such a 0.5 mm thin sliver prism returned a 6 mm deep contact with a sideways
+  normal (377 N in one step): the piece was shoved 10 mm across the die in the first 5 ms,
+  a 30 mm flap on U40 slid to the edge of its shoulder, and folds loaded 7–50° off (one
+  diverged).  This was also the cause of an earlier 2.2° deep fold with whole faces.
 
-With these, all 60 folds load within 0.2° of the stroke formula (most within 0.05°).
+With these, all 60 folds of fab's single-die plan loaded within 0.2° of the stroke formula,
+and all 60 of its multi-die plan (U20–U80) within 0.06° (BENCHMARKS.md).
 
 Where the time goes (benchmarks/bench_sim.py, fab's synthetic plan): per 1 ms step about
 6 contacts (the two faces on shoulders and punch), 2–4 Newton iterations, nv = 6 + folds;
