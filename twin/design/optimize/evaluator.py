@@ -2,9 +2,16 @@
 form-finding → structure and metrics, with each candidate's files in its directory.
 
 A :class:`DesignEvaluator` is picklable (it carries paths and numbers only) and loads the
-scene and stock lazily once per worker process.  A candidate the stock cannot fill, whose
-form-finding fails or whose shell cannot be analysed is an infeasible candidate with the
-reason; the run goes on.
+scene and stock lazily once per worker process (:func:`inputs_for`: the stock classified,
+the surface tables of the mesh graph and of form-finding built).  A candidate the stock
+cannot fill, whose form-finding fails or whose shell cannot be analysed is an infeasible
+candidate with the reason; the run goes on.
+
+Per candidate ``RUN/solutions/<id>/`` gets compact JSON: ``layout.json``, ``meshgraph.json``,
+``formfound.json``, ``structure.json`` (the evaluation), ``params.json`` (the decoded
+grouping parameters); ``formfound.obj`` and pictures are written for the reported solutions
+only.  A design met again (another genome, the same layout) is not evaluated again: it
+takes the first's result and files (see :meth:`DesignEvaluator._seen`).
 """
 
 from __future__ import annotations
