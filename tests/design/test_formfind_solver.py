@@ -125,8 +125,8 @@ def test_projective_and_dr_agree():
                           noise=0.003, seed=4)
     # tight enough that both stop within 0.1 % of the minimum (3e-7 left either 0.7-1.5 %
     # above it, by how far along the flat soft modes each had crept)
-    a = form_find(m, solver="projective", move_tol=3e-8, max_iter=3000)
-    b = form_find(m, solver="dr", move_tol=3e-8, max_iter=20000)
+    a = form_find(m, solver="projective", move_tol=1e-8, max_iter=3000)
+    b = form_find(m, solver="dr", move_tol=1e-8, max_iter=20000)
     assert a.converged and b.converged
     # the same equilibrium: energies within 0.1 %, points within 2 mm (the landscape is
     # flat along the soft goals, so equal energy pins positions only loosely)

@@ -37,14 +37,17 @@ class Weights:
     stock decides what can be built, the target what is wished for); ``inside`` is the
     hard 2D limit (stock outline), strengthened by :func:`form_find` where it is violated.
     Measured on the canopy: with isometry/planarity at 1 the equilibrium keeps 1.5 mm of
-    non-planarity and 8 mm of sheet stretch; at 10 both fall below the tolerance.
+    non-planarity and 8 mm of sheet stretch; at 10 both fall below the tolerance.  Pull
+    0.15 and fold angle 0.3 (were 0.05 each): the fast mode's form 12.8 → 5.4 mm mean off
+    target, fold angles at most 13.7 → 7.8° off theirs (settled: 6.0 → 3.1 mm, 9.6 → 6.3°;
+    arch fast: 14.3 → 6.8 mm, 21.8 → 9.5°), for ~20 % more iterations.
     """
 
     isometry: float = 10.0
     planarity: float = 10.0
-    fold_angle: float = 0.05
+    fold_angle: float = 0.3
     mountain_valley: float = 1.0
-    pull: float = 0.05
+    pull: float = 0.15
     smooth: float = 0.01
     inside: float = 10.0
     usage: float = 0.002
@@ -198,7 +201,23 @@ def _edge_key(i: int, j: int) -> tuple[int, int]:
     return (i, j) if i < j else (j, i)
 
 
+_ERODED: dict = {}
+
+
 def _eroded(outline: np.ndarray, d: float, piece_id: str) -> np.ndarray:
+    """``outline`` (k, 2) eroded by ``d`` (m), as a vertex array; remembered per outline (the
+    generative loop builds hundreds of models from one stock)."""
+    key = (np.asarray(outline, dtype=float).tobytes(), float(d))
+    hit = _ERODED.get(key)
+    if hit is None:
+        if len(_ERODED) > 4096:
+            _ERODED.clear()
+        hit = _ERODED[key] = _eroded_now(outline, d, piece_id)
+        hit.flags.writeable = False
+    return hit
+
+
+def _eroded_now(outline: np.ndarray, d: float, piece_id: str) -> np.ndarray:
     from shapely.geometry import Polygon
 
     poly = Polygon(outline)
@@ -277,7 +296,13 @@ def build(model: FormModel) -> Built:
             acc[key_pt[k]].append(uv)
             row.append(n3 + key_pt[k])
         face_pat.append(tuple(row))
-    U = np.array([np.mean(a, axis=0) for a in acc]) if acc else np.zeros((0, 2))
+    if acc:  # mean of each pattern point's face copies, in one pass
+        cnt = np.array([len(a) for a in acc], dtype=float)
+        who = np.repeat(np.arange(len(acc)), cnt.astype(np.int64))
+        uvs = np.array([uv for a in acc for uv in a], dtype=float)
+        U = np.stack([np.bincount(who, uvs[:, 0], len(acc)), np.bincount(who, uvs[:, 1], len(acc))], axis=1) / cnt[:, None]
+    else:
+        U = np.zeros((0, 2))
     P0 = np.zeros((n3 + len(U), 3))
     P0[:n3] = X
     P0[n3:, :2] = U
@@ -330,7 +355,7 @@ def build(model: FormModel) -> Built:
                 if face not in area2_of:
                     pat = np.asarray(model.pattern[face], dtype=float)
                     x, y = pat[:, 0], pat[:, 1]
-                    area2_of[face] = float(x @ np.r_[y[1:], y[:1]] - np.r_[x[1:], x[:1]] @ y)
+                    area2_of[face] = float(x[:-1] @ y[1:] + x[-1] * y[0] - x[1:] @ y[:-1] - x[0] * y[-1])
                 return -1.0 if area2_of[face] > 0 else 1.0
 
             joints.append(Joint(i=i, j=j, piece_a=pa, piece_b=pb, pat_a=ka, pat_b=kb,
