@@ -9,13 +9,21 @@ case-IV rule (stiffer sheets toward the supports), the per-piece priorities and 
 tie-break — and the best ``beam`` are tried in order.  When none fits, the search
 backtracks: the last piece is taken back and eliminated at its slot, the next candidate
 tried; a strip that fails jumps back to the slot of its left neighbour it depends on
-(back-jumping).  A corrugation that cannot be completed within its budgets is *branched*
-(one corrugation into several of the same total width, narrower and shallower) and
-searched again; when nothing helps, :class:`DesignInfeasible` names the deficit.  After the
-first complete corrugation the search goes on as branch and bound for a node budget, then
-a swap pass replaces pieces by cheaper unused ones that fit the same slot.  Everything is
-deterministic for a seed (node budgets, not time limits); restarts (``params.restarts``)
-try other first pieces and tie-breaks and keep the cheapest.
+(back-jumping).  A corrugation that cannot be completed within its budgets is built in
+lanes or *branched* (one corrugation into several of the same total width, narrower and
+shallower) and searched again; with ``params.split_at`` it may also change its lane count
+at a station (:func:`twin.design.analysis.strips_for`).  The ranked search is incomplete
+on purpose (it fails fast); before giving up, a complete backtracking pass (every fitting
+option, no retry limits) runs within the node budget; when nothing helps,
+:class:`DesignInfeasible` names the deficit.  After the first complete corrugation the
+search goes on as branch and bound for a node budget, then a swap pass replaces pieces by
+cheaper unused ones that fit the same slot.  Everything is deterministic for a seed (node
+budgets, not time limits); restarts (``params.restarts``) try other first pieces and
+tie-breaks and keep the cheapest.
+
+The stock-only work (classification, candidate arrays) and the scene's surface analysis
+are memoised on their content, so the generative loop's thousands of calls on one stock and
+scene pay for them once.
 """
 
 from __future__ import annotations
