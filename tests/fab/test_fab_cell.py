@@ -18,6 +18,7 @@ def test_fab_frames_come_from_the_cell_file():
     assert DEFAULT_CELL.tracking.quat_wxyz == pytest.approx(quat_axis("z", g.station_yaw))
     assert DEFAULT_CELL.folding.position == pytest.approx(g.die_position)
     assert R_DIE_M == pytest.approx(math.hypot(g.die_position[0], g.die_position[1]))
+    assert DEFAULT_CELL.die_length == g.die_length and DEFAULT_CELL.table == g.station_table
 
 
 def test_sim_layout_reads_the_same_file():
@@ -26,6 +27,7 @@ def test_sim_layout_reads_the_same_file():
     g = cell_geometry()
     assert lay.station_pos == g.station_position and lay.die_pos == g.die_position
     assert lay.station_yaw == g.station_yaw and lay.die_yaw == g.die_yaw and lay.robot_pos == g.robot_base
+    assert lay.die.length == g.die_length
 
 
 @pytest.mark.mujoco
@@ -38,6 +40,18 @@ def test_punch_blade_length_is_the_compiled_models_edge():
     # a capsule's half length is size[1]: the blade edge is twice that
     assert punch_blade_length() == pytest.approx(2 * g.size[1], rel=1e-9)
     assert cell_geometry().punch_blade_m == pytest.approx(2 * g.size[1])
+
+
+@pytest.mark.mujoco
+def test_station_table_is_the_compiled_models_top():
+    mujoco = pytest.importorskip("mujoco")
+    from twin.records.cell import STATION_XML, station_table
+
+    m = mujoco.MjModel.from_xml_path(str(STATION_XML))
+    g = m.geom("table_top")
+    x0, y0, x1, y1 = station_table()
+    assert (x1 - x0, y1 - y0) == pytest.approx((2 * g.size[0], 2 * g.size[1]))
+    assert ((x0 + x1) / 2, (y0 + y1) / 2) == pytest.approx((g.pos[0], g.pos[1]))
 
 
 def test_round_trip_and_bad_files(tmp_path):

@@ -68,3 +68,24 @@ def poses_centre(p):
     from twin.fab.motion import _centroid
 
     return _centroid(p.cut)
+
+
+def test_grip_far_from_the_fold_is_laid_on_the_die_by_hand():
+    # a 0.6 m strip folded 0.1 m from one end, gripped 0.45 m from the fold: with the fold on the
+    # die the cup is 0.45 m off the die axis: inside 0.45 m of A1 on the robot's side, beyond the
+    # arm on the other, wherever along the die
+    import dataclasses
+
+    p = plan_piece("S1", "aluminium", 0.0005, ((0.0, 0.0), (0.6, 0.0), (0.6, 0.1), (0.0, 0.1)),
+                   [(((0.1, 0.0), (0.1, 0.1)), "valley", math.radians(10))])
+    p = dataclasses.replace(p, grip=(0.55, 0.05, 0.0))
+    assert p.folds[0].robot_ok
+    mp = motion_plan_for_piece(p, 2680.0)
+    assert any(n.startswith("handling by hand: the cup cannot lay the piece on the die for fold 1") for n in mp.notes)
+    assert reach_violations(mp) == []
+    names = [e.name for e in mp.io_events]
+    assert "operator: place fold 1" in names and not any(m.comment.startswith("lay the sheet") for m in mp.moves)
+    assert sum(m.comment.startswith("stroke") for m in mp.moves) == len(p.folds[0].strokes)
+    # the same piece gripped near the fold is the robot's to handle
+    q = motion_plan_for_piece(dataclasses.replace(p, grip=(0.16, 0.05, 0.0)), 2680.0)
+    assert not any(n.startswith("handling by hand") for n in q.notes) and reach_violations(q) == []

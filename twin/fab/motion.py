@@ -45,8 +45,8 @@ from dataclasses import dataclass
 
 from twin.constants import GRAVITY
 from twin.fab.krl import krl_name
-from twin.fab.poses import (MarkingLayout, MarkSetup, _radial, _rot2, _wrap, _yaw_of, marking_layout,  # noqa: F401
-                            quat_axis, quat_mul, reach_violations, tool_down)
+from twin.fab.poses import (MIN_TCP_RADIUS_M, MarkingLayout, MarkSetup, _arm, _radial, _rot2, _wrap,  # noqa: F401
+                            _yaw_of, marking_layout, quat_axis, quat_mul, reach_violations, tool_down, wrist_excess)
 from twin.records.cell import cell_geometry
 from twin.records.fab import Frame, IOEvent, MotionPlan, Move, PiecePlan, RSISegment
 from twin.stock.geometry import polygon_area
@@ -75,6 +75,8 @@ class CellFrames:
             reaches every mark (:func:`twin.fab.poses.marking_layout`).
         table: the station table ``(x0, y0, x1, y1)`` (station frame, m; the tracking station
             model's table top) the piece must lie on; ``None``: no limit.
+        die_length: length of the dies in the holder (m); a fold may lie off the die's middle
+            by up to half the difference to its own length when that brings the grip in reach.
         mark_layout: search the marking placement (``False``: mark at the nominal pose, reach
             or not, e.g. to test the reach check).
         clearance: approach height above a surface (m).
@@ -105,6 +107,7 @@ class CellFrames:
     piece_xy: tuple[float, float] = (0.20, 0.25)
     table: tuple[float, float, float, float] | None = cell_geometry().station_table
     mark_layout: bool = True
+    die_length: float = cell_geometry().die_length
     clearance: float = 0.05
     travel_vel: float = 0.3
     travel_acc: float = 0.5
@@ -182,30 +185,80 @@ def motion_plan_for_piece(piece: PiecePlan, density: float, cell: CellFrames = D
     cx, cy = _centroid(piece.cut)  # the piece is laid with its centre on the nominal place
     die_yaw = _radial(fold_base, (0.0, 0.0))  # the cup's TCP z on the die: radial, outward
 
-    # fold placements (piece frame -> die): fold line direction phi (either way round), cup yaw c
+    suction = next(fr for fr in cell.tools if fr.name == "SUCTION")
+    cache = _arm(None)
+
+    def cup_excess(base, xy, yaw_tool) -> float:
+        """Reach excess (m) of the cup on the sheet and above it at ``xy`` of ``base``; near the
+        robot, how far inside :data:`twin.fab.poses.MIN_TCP_RADIUS_M`."""
+        q = tool_down(yaw_tool)
+        e = max(wrist_excess(base, suction, (xy[0], xy[1], z), q, _arm_cache=cache) for z in (t, t + cell.clearance))
+        wx, wy = _rot2(xy, _yaw_of(base.quat_wxyz))
+        return max(e, MIN_TCP_RADIUS_M - math.hypot(base.position[0] + wx, base.position[1] + wy))
+
+    # fold placements (piece frame -> die): fold line direction phi (either way round), cup yaw c,
+    # shift along the die axis; the first in reach of: the fold either way round (the cup turned
+    # least on a re-grip), centred on the die, then shifted along it (the fold staying on the die)
     def placement(f, mirrored: bool, c_prev: float | None):
         (x0, y0), (x1, y1) = f.line
         if mirrored:
             y0, y1 = -y0, -y1
-        phi = math.atan2(y1 - y0, x1 - x0)
-        opts = [phi, _wrap(phi + math.pi)]
-        if c_prev is not None:  # re-grip on the die: turn the cup as little as possible
-            phi = min(opts, key=lambda p: abs(_wrap(c_prev - p - die_yaw)))
+        phi0 = math.atan2(y1 - y0, x1 - x0)
         mid = ((x0 + x1) / 2, (y0 + y1) / 2)
-        return phi, mid, _wrap(die_yaw + phi)
+        g = (gx, -gy) if mirrored else (gx, gy)
+        room = max(0.0, 0.5 * (cell.die_length - math.hypot(x1 - x0, y1 - y0)))
+        shifts = [0.0] + [sg * k * 0.025 for k in range(1, int(room / 0.025) + 1) for sg in (1, -1)]
+        best = None
+        for i, phi in enumerate((phi0, _wrap(phi0 + math.pi))):
+            c = c_prev if c_prev is not None else _wrap(die_yaw + phi)
+            turn = abs(_wrap(c - phi - die_yaw))
+            gd = _rot2((g[0] - mid[0], g[1] - mid[1]), -phi)
+            for sh in shifts:
+                e = cup_excess(cell.folding, (gd[0] + sh, gd[1]), _wrap(c - phi))
+                key = (e > 0, abs(sh), turn if c_prev is not None else 0.0, i, e)
+                if best is None or key < best[0]:
+                    best = (key, phi, c, sh)
+                if e <= 0:
+                    break
+        key, phi, c, sh = best
+        return phi, mid, _wrap(die_yaw + phi) if c_prev is None else c, sh, not key[0]
 
-    def station_yaw(c: float, mirrored: bool) -> float:
+    def station_yaw(c: float, mirrored: bool, place=None) -> float:
         """Piece yaw on the station that puts a cup of yaw ``c`` (piece frame) radial."""
+        qx, qy = place or (px, py)
         g = (gx - cx, -(gy - cy)) if mirrored else (gx - cx, gy - cy)
         yaw = 0.0
         for _ in range(3):  # fixed point: the grip point's radial direction depends on the yaw
             gxs, gys = _rot2(g, yaw)
-            yaw = _wrap(_radial(trk, (px + gxs, py + gys)) - c)
+            yaw = _wrap(_radial(trk, (qx + gxs, qy + gys)) - c)
         return yaw
+
+    def grip_place(c: float, mirrored: bool):
+        """``(place, yaw)`` of the piece on the station for gripping: the nominal place, else the
+        nearest on the table (50 mm grid) where the cup reaches the grip point."""
+        g = (gx - cx, -(gy - cy)) if mirrored else (gx - cx, gy - cy)
+        ol = [((p[0] - cx), -(p[1] - cy)) if mirrored else (p[0] - cx, p[1] - cy) for p in piece.cut]
+        places = [cell.piece_xy]
+        if cell.table is not None:
+            x0, y0, x1, y1 = cell.table
+            places += sorted(((x0 + i * 0.05, y0 + j * 0.05) for i in range(int((x1 - x0) / 0.05) + 1)
+                              for j in range(int((y1 - y0) / 0.05) + 1)), key=lambda q: math.dist(q, cell.piece_xy))
+        for k, place in enumerate(places):
+            yaw = station_yaw(c, mirrored, place)
+            gs = _rot2(g, yaw)
+            if k and cell.table is not None and not all(
+                    cell.table[0] <= place[0] + u <= cell.table[2] and cell.table[1] <= place[1] + v <= cell.table[3]
+                    for u, v in (_rot2(o, yaw) for o in ol)):
+                continue
+            if cup_excess(trk, (place[0] + gs[0], place[1] + gs[1]), _wrap(yaw + c)) <= 0:
+                return place, yaw
+        return cell.piece_xy, station_yaw(c, mirrored, cell.piece_xy)
 
     first = placement(robot_folds[0], robot_folds[0].direction == "mountain", None) if robot_folds else None
     c1 = first[2] if first else 0.0
-    piece_yaw = station_yaw(c1, bool(first) and robot_folds[0].direction == "mountain")
+    (px, py), piece_yaw = grip_place(c1, bool(first) and robot_folds[0].direction == "mountain")
+    moved = [] if (px, py) == tuple(cell.piece_xy) else [f"gripping: laid at ({px:.2f}, {py:.2f}) m on the station "
+                                                         "so the cup reaches the grip point"]
 
     def on_station(p, mirrored=False):
         q = (p[0] - cx, -(p[1] - cy)) if mirrored else (p[0] - cx, p[1] - cy)
@@ -277,16 +330,65 @@ def motion_plan_for_piece(piece: PiecePlan, density: float, cell: CellFrames = D
         event(f"operator: mount die {name}", IO["lamp_out"], True, wait_in=IO["operator_ok_in"])
         event(f"operator: die {name} mounted", IO["lamp_out"], False)
 
+    def _press(f, fold_base, shift, sgn, half):
+        """The presses of fold ``f`` (FoldSpec.strokes): the blade's centre on the die axis at its
+        distance from the fold's middle (+ ``shift``); the fold runs along the die's ``sgn`` x."""
+        qp = tool_down(-math.pi / 2)  # punch: TCP y (the blade) along the die's x axis
+        presses = [shift + sgn * (0.5 * (st.blade_s0_m + st.blade_s1_m) - half) for st in f.strokes] or [shift]
+        for j, xs in enumerate(presses):
+            tag = f" (press {j + 1} of {len(presses)})" if len(presses) > 1 else ""
+            add("ptp" if j == 0 else "lin", "PUNCH", fold_base, (xs, 0.0, t + cell.clearance), qp,
+                comment=f"punch over fold {piece.folds.index(f) + 1}{tag}")
+            add("lin", "PUNCH", fold_base, (xs, 0.0, t), qp, vel=cell.contact_vel, comment="first contact")
+            add("lin", "PUNCH", fold_base, (xs, 0.0, t - f.stroke_m), qp, vel=cell.stroke_vel,
+                acc=0.1, comment=f"stroke {f.stroke_m * 1e3:.3f} mm on die {_die_name(f, cell)} -> "
+                                 f"{math.degrees(f.compensated_angle_rad):.2f} deg "
+                                 f"loaded, {math.degrees(f.target_angle_rad):.2f} deg after spring-back{tag}")
+            events.append(IOEvent(len(moves) - 1, None, False, "dwell at the bottom of the stroke", None, True,
+                                  cell.dwell_s))
+            add("lin", "PUNCH", fold_base, (xs, 0.0, t + cell.clearance), qp, comment="retract")
+
     if robot_folds:
         ordered = robot_folds  # the plan's fold order
         mirrored = ordered[0].direction == "mountain"
         c = c1  # cup yaw in the (possibly mirrored) piece frame
         mounted = cell.default_die
+        # can the cup lay the piece on the die for every fold (either way round, shifted along the
+        # die)?  If not, the operator lays it there by hand for each fold and the robot presses
+        unreached = []
+        m_, c_ = mirrored, c
+        for f in ordered:
+            if (f.direction == "mountain") != m_:
+                m_ = not m_
+                c_ = placement(f, m_, None)[2]
+            if not placement(f, m_, c_)[4]:
+                unreached.append(piece.folds.index(f) + 1)
+        if unreached:
+            moved = [m for m in moved if not m.startswith("gripping:")]
+            moved.append(f"handling by hand: the cup cannot lay the piece on the die for fold"
+                         f"{'s' if len(unreached) > 1 else ''} {', '.join(map(str, unreached))} (its grip point "
+                         f"lies beyond the arm with the fold on the die, either way round, shifted along the die "
+                         f"too); the operator lays the piece on the die for each fold, the robot presses")
         if _die_name(ordered[0], cell) != mounted:
             mounted = _die_name(ordered[0], cell)
             die_change(mounted)  # before the first grip, the robot at home
-        grip_at_station("first grip", c, mirrored)
+        if not unreached:
+            grip_at_station("first grip", c, mirrored)
         for n, f in enumerate(ordered):
+            if unreached:
+                fold_base = _die_base(_die_name(f, cell), cell)
+                if _die_name(f, cell) != mounted:
+                    mounted = _die_name(f, cell)
+                    die_change(mounted)
+                k = piece.folds.index(f) + 1
+                add("ptp", "PUNCH", fold_base, (0.0, 0.0, t + cell.clearance + 0.1), tool_down(-math.pi / 2),
+                    comment=f"clear of the die: operator lays the piece with fold {k} on the die axis, centred, "
+                            f"its first end toward the die's +x" + (", bottom face up" if f.direction == "mountain"
+                                                                     else ""))
+                event(f"operator: place fold {k}", IO["lamp_out"], True, wait_in=IO["operator_ok_in"])
+                event(f"operator: fold {k} placed", IO["lamp_out"], False)
+                _press(f, fold_base, 0.0, 1.0, math.dist(*f.line) / 2)
+                continue
             fold_base = _die_base(_die_name(f, cell), cell)
             turn = (f.direction == "mountain") != mirrored
             change = _die_name(f, cell) != mounted
@@ -311,11 +413,15 @@ def motion_plan_for_piece(piece: PiecePlan, density: float, cell: CellFrames = D
                     event("operator", IO["lamp_out"], False)
                     mirrored = not mirrored
                     c = placement(f, mirrored, None)[2]
-                    piece_yaw = station_yaw(c, mirrored)  # where the operator lays the turned piece
+                    (px, py), piece_yaw = grip_place(c, mirrored)  # where the operator lays the turned piece
                 grip_at_station("after turning over" if turn else f"after mounting die {mounted}", c, mirrored)
-            phi, mid, _ = placement(f, mirrored, c)
+            phi, mid, _, shift, _ok = placement(f, mirrored, c)
             g = (gx, -gy) if mirrored else (gx, gy)
             gd = _rot2((g[0] - mid[0], g[1] - mid[1]), -phi)  # grip point on the die
+            gd = (gd[0] + shift, gd[1])  # the piece shifted along the die axis for the arm's reach
+            if shift:
+                moved.append(f"fold {piece.folds.index(f) + 1}: laid {shift * 1e3:+.0f} mm along the die from its "
+                             "middle so the cup reaches the grip point")
             yaw = _wrap(c - phi)
             q = tool_down(yaw)
             add("ptp", "SUCTION", fold_base, (gd[0], gd[1], t + cell.clearance), q, acc=carry_acc,
@@ -324,27 +430,11 @@ def motion_plan_for_piece(piece: PiecePlan, density: float, cell: CellFrames = D
                 comment="lay the sheet on the shoulders")
             event("vacuum", IO["vacuum_out"], False, dwell=0.2)
             add("lin", "SUCTION", fold_base, (gd[0], gd[1], t + cell.clearance), q, comment="clear")
-            qp = tool_down(-math.pi / 2)  # punch: TCP y (the blade) along the die's x axis
-            # the presses along the fold (FoldSpec.strokes): the blade's centre on the die axis at
-            # its distance from the fold's middle; the fold runs along the die's +x or -x
             (lx0, ly0), (lx1, ly1) = f.line
             if mirrored:
                 ly0, ly1 = -ly0, -ly1
             sgn = 1.0 if math.cos(math.atan2(ly1 - ly0, lx1 - lx0) - phi) > 0 else -1.0
-            half = 0.5 * math.hypot(lx1 - lx0, ly1 - ly0)
-            presses = [sgn * (0.5 * (st.blade_s0_m + st.blade_s1_m) - half) for st in f.strokes] or [0.0]
-            for j, xs in enumerate(presses):
-                tag = f" (press {j + 1} of {len(presses)})" if len(presses) > 1 else ""
-                add("ptp" if j == 0 else "lin", "PUNCH", fold_base, (xs, 0.0, t + cell.clearance), qp,
-                    comment=f"punch over fold {piece.folds.index(f) + 1}{tag}")
-                add("lin", "PUNCH", fold_base, (xs, 0.0, t), qp, vel=cell.contact_vel, comment="first contact")
-                add("lin", "PUNCH", fold_base, (xs, 0.0, t - f.stroke_m), qp, vel=cell.stroke_vel,
-                    acc=0.1, comment=f"stroke {f.stroke_m * 1e3:.3f} mm on die {_die_name(f, cell)} -> "
-                                     f"{math.degrees(f.compensated_angle_rad):.2f} deg "
-                                     f"loaded, {math.degrees(f.target_angle_rad):.2f} deg after spring-back{tag}")
-                events.append(IOEvent(len(moves) - 1, None, False, "dwell at the bottom of the stroke", None, True,
-                                      cell.dwell_s))
-                add("lin", "PUNCH", fold_base, (xs, 0.0, t + cell.clearance), qp, comment="retract")
+            _press(f, fold_base, shift, sgn, 0.5 * math.hypot(lx1 - lx0, ly1 - ly0))
             if n < len(ordered) - 1:
                 # re-grip: the gripped face has risen by half the final bend angle about the die axis
                 alpha = f.target_angle_rad / 2 * (1 if gd[1] >= 0 else -1)
@@ -370,6 +460,6 @@ def motion_plan_for_piece(piece: PiecePlan, density: float, cell: CellFrames = D
         io_events=tuple(events),
         rsi_segments=tuple(segs),
         home=HOME_AXES,
-        comment=comment + "".join(f"\n{x}" for x in mark_notes),
-        notes=tuple(mark_notes),
+        comment=comment + "".join(f"\n{x}" for x in mark_notes + moved),
+        notes=tuple(mark_notes + moved),
     )

@@ -49,6 +49,7 @@ class CellGeometry(Record):
         station_yaw: the station frame's rotation about z (rad).
         die_position: die frame origin (on the fold line at the shoulder tops), shape (3,) (m).
         die_yaw: the die frame's rotation about z (rad); the die's x axis is the fold line.
+        die_length: length of the dies in the holder along the fold line (m).
         punch_blade_m: length of the punch blade's working edge (m).
         station_table: the station's table top ``(x0, y0, x1, y1)`` in the station frame (m).
         source: the files the values came from.
@@ -63,6 +64,7 @@ class CellGeometry(Record):
     die_position: tuple[float, float, float]
     die_yaw: float
     punch_blade_m: float
+    die_length: float = 0.5
     station_table: tuple[float, float, float, float] = (0.0, 0.0, 1.2, 0.8)
     source: str = ""
 
@@ -154,6 +156,7 @@ def load_cell(path: str | Path = CELL_TOML, end_effector: str | Path = END_EFFEC
         station_yaw=math.radians(_num(s, "yaw_deg", f"{path} [tracking_station]")),
         die_position=_vec3(f, "die_position", f"{path} [folding_station]"),
         die_yaw=math.radians(_num(f, "die_yaw_deg", f"{path} [folding_station]")),
+        die_length=_num(f, "die_length", f"{path} [folding_station]"),
         punch_blade_m=punch_blade_length(end_effector),
         station_table=station_table(station),
         source=f"{path.name}; punch blade: {Path(end_effector).name} geom punch_tip; table: "

@@ -63,7 +63,7 @@ class CellLayout:
     station_yaw: float = cell_geometry().station_yaw
     die_pos: tuple[float, float, float] = cell_geometry().die_position
     die_yaw: float = cell_geometry().die_yaw
-    die: DieParams = field(default_factory=DieParams)
+    die: DieParams = field(default_factory=lambda: DieParams(length=cell_geometry().die_length))
     floor_z: float = cell_geometry().floor_z
     robot_pos: tuple[float, float, float] = cell_geometry().robot_base
 
