@@ -20,7 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from twin.design.grouping import Candidates, Rules, _Options, _Placed, _req, _Search, _spec_arrays
+from twin.design.backtrack import _Placed, _Search
+from twin.design.placement import Candidates, Rules, _Options, _req, _spec_arrays
 from twin.records.design import GroupingParams, StripSpec
 
 __all__ = ["CpSatResult", "solve_exact"]
@@ -35,7 +36,7 @@ class CpSatResult:
         cost: objective of the layout found (m^2), ``inf`` without one.
         bound: CP-SAT's lower bound on the objective (m^2).
         seconds: wall time of the solve.
-        search: a :class:`twin.design.grouping._Search` holding the placement (for records).
+        search: a :class:`twin.design.backtrack._Search` holding the placement (for records).
     """
 
     status: str
