@@ -5,6 +5,13 @@ solvers in the same run; prints the time of each (median of repeats), their rati
 and the largest difference in displacement relative to the largest displacement.
 
     .venv/bin/python benchmarks/bench_fe.py [--quads 2000] [--repeat 5]
+
+With ``--canopy DIR`` (a ``twin design layout`` directory) and ``--scene``, the structural
+diagnosis of that form-found shell instead: FE time per candidate (refine 1, CPU), the
+structural-line deflection at refine 1..4 with the observed order of convergence, the
+corrugation as a beam (section EI(x) sliced from the mesh, cantilever by double
+integration), the widest flat panel as a large-deflection strip, sensitivities (sheets
+thicker, rigid joints) and the support trend (depth and stiffness against distance).
 """
 
 from __future__ import annotations
@@ -33,27 +40,144 @@ def build(target_quads: int) -> ShellModel:
 
 
 def timed(fn, repeat):
-    out, times = None, []
+    """Result, median wall time and median CPU time of this process (s)."""
+    out, times, cpu = None, [], []
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         out = fn()
         times.append(time.perf_counter() - t0)
-    return out, statistics.median(times)
+        cpu.append(time.process_time() - c0)
+    return out, statistics.median(times), statistics.median(cpu)
+
+
+def _sections(V, F, fp, Ep, tp, rho, xs):
+    """Per station x (the canopy's span runs along x from its support): EI (N·m²), width
+    (m) and mass per length (kg/m) of the mesh's cross-section (polyline, per-piece E·t)."""
+    out = []
+    for x0 in xs:
+        segs = []
+        for f, face in enumerate(F):
+            P = V[list(face)]
+            s = P[:, 0] - x0
+            pts = [P[i] + (P[(i + 1) % len(P)] - P[i]) * s[i] / (s[i] - s[(i + 1) % len(P)])
+                   for i in range(len(P)) if (s[i] <= 0 < s[(i + 1) % len(P)]) or (s[(i + 1) % len(P)] <= 0 < s[i])]
+            if len(pts) == 2:
+                segs.append((pts[0], pts[1], fp[f]))
+        if not segs:
+            out.append((x0, np.nan, 0.0, 0.0))
+            continue
+        L = np.array([np.hypot(*(b - a)[1:]) for a, b, _ in segs])
+        zm = np.array([(a[2] + b[2]) / 2 for a, b, _ in segs])
+        dz = np.array([b[2] - a[2] for a, b, _ in segs])
+        p = np.array([q for _, _, q in segs])
+        Et = Ep[p] * tp[p]
+        zc = (Et * L * zm).sum() / (Et * L).sum()
+        ys = np.concatenate([[a[1], b[1]] for a, b, _ in segs])
+        out.append((x0, float((Et * L * ((zm - zc) ** 2 + dz**2 / 12)).sum()), float(np.ptp(ys)),
+                    float((rho[p] * tp[p] * L).sum())))
+    return np.array(out)
+
+
+def canopy(a) -> None:
+    from pathlib import Path
+
+    from scipy.integrate import cumulative_trapezoid
+
+    from twin.design.cli import load_pieces
+    from twin.design.evaluate import deflection_limit
+    from twin.design.fe.panel import strip_bending
+    from twin.design.metrics import support_trend
+    from twin.design.scene import load_scene
+    from twin.design.structure import BoltJoint, analyse
+    from twin.records import read_json
+    from twin.records.formfind import FormFound
+    from twin.stock.materials import get_material
+
+    d = Path(a.canopy)
+    ff = FormFound.from_dict(read_json(d / "formfound.json"))
+    scene = load_scene(a.scene)
+    pieces, _ = load_pieces(scene.stock, 0, Path(a.scene).parent)
+    stock = {p.id: p for p in pieces}
+    V, F, fp = np.asarray(ff.vertices, float), ff.faces, np.asarray(ff.face_piece, int)
+    metal = [stock[p.piece_id].metal for p in ff.pieces]
+    thick = np.array([stock[p.piece_id].thickness for p in ff.pieces])
+    sup = list(ff.supports) or list(ff.anchors)
+    lim, rule = deflection_limit(scene)
+    mats = [get_material(m) for m in metal]
+    Ep = np.array([m.youngs_modulus for m in mats])
+    rho = np.array([m.density for m in mats])
+    run = lambda r=1, t=thick, **kw: analyse(V, F, fp, metal, list(t), sup, scene.loads, refine=r, **kw)  # noqa: E731
+    run()
+    times = []
+    for _ in range(a.repeat):
+        t0 = time.process_time()
+        run()
+        times.append(time.process_time() - t0)
+    print(f"{d}: {len(ff.pieces)} pieces, {len(F)} faces; limit {lim * 1e3:.1f} mm ({rule})")
+    print(f"FE + load cases, refine 1: {statistics.median(times) * 1e3:.0f} ms CPU (median of {a.repeat})")
+    f = []
+    for r in (1, 2, 3, 4):
+        res = run(r)
+        f.append(res["line_deflection_m"])
+        print(f"refine {r}: {res['fe']['quads']:5d} quads  line {res['line_deflection_m'] * 1e3:7.1f} mm "
+              f"(free edges {res['line_deflection_free_edge_m'] * 1e3:.1f}, interior {res['line_deflection_interior_m'] * 1e3:.1f})"
+              f"  any node {res['max_deflection_m'] * 1e3:.1f}  utilisation {res['max_utilisation']:.2f}  [{res['governing']}]")
+    from scipy.optimize import brentq
+
+    g = lambda p: (f[2] - f[1]) / (f[3] - f[2]) - (2**-p - 3**-p) / (3**-p - 4**-p)  # noqa: E731
+    try:
+        p = brentq(g, 0.1, 6.0)
+        print(f"observed order (refine 2-4) p = {p:.2f}; extrapolated {(f[3] + (f[3] - f[2]) / (3**-p - 4**-p) * 4**-p) * 1e3:.1f} mm")
+    except ValueError:
+        print("observed order: not monotone")
+    # the corrugation as a beam: cantilever along x, load per length q(x) = snow·width + weight
+    span = float(V[:, 0].max())
+    xs = np.linspace(0.02 * span, 0.98 * span, 40)
+    sec = _sections(V, F, fp, Ep, thick, rho, xs)
+    x = np.linspace(0, span, 400)
+    EI = np.interp(x, sec[:, 0], np.nan_to_num(sec[:, 1], nan=1e-9))
+    q = (scene.loads.snow or 0.0) * np.interp(x, sec[:, 0], sec[:, 2]) + 9.81 * np.interp(x, sec[:, 0], sec[:, 3])
+    M = np.array([np.trapezoid(q[i:] * (x[i:] - x[i]), x[i:]) for i in range(len(x))])
+    w = cumulative_trapezoid(cumulative_trapezoid(M / EI, x, initial=0), x, initial=0)
+    print(f"beam theory (section EI {sec[0, 1]:.2e} at the support → {sec[-1, 1]:.2e} N·m² at the tip): "
+          f"tip {w[-1] * 1e3:.2f} mm, root moment {M[0]:.0f} N·m")
+    res = run(1, panels=True)
+    gp = res["panels"]["governing"]
+    m = mats[min((int(fp[k]) for k in gp["faces"]), key=lambda i: thick[i])]
+    lin = strip_bending(gp["q_Pa"], gp["width_m"], gp["thickness_m"], m.youngs_modulus, m.poisson, "clamped", "movable")
+    ss = strip_bending(gp["q_Pa"], gp["width_m"], gp["thickness_m"], m.youngs_modulus, m.poisson, "simply_supported", "movable")
+    mem = strip_bending(gp["q_Pa"], gp["width_m"], gp["thickness_m"], m.youngs_modulus, m.poisson, "clamped", "immovable")
+    print(f"widest flat panel {gp['width_m']:.2f} m × {gp['thickness_m'] * 1e3:.1f} mm, q {gp['q_Pa']:.0f} Pa: strip "
+          f"clamped {lin['w_m'] * 1e3:.1f} mm, simply supported {ss['w_m'] * 1e3:.1f} mm (linear), clamped with immovable "
+          f"edges {mem['w_m'] * 1e3:.2f} mm (membrane, S {mem['tension_N_per_m']:.0f} N/m); {res['panels']['panels']} panels")
+    for k in (2, 3):
+        print(f"sheets ×{k}: line {run(1, thick * k)['line_deflection_m'] * 1e3:.1f} mm")
+    print(f"rigid joints: line {run(1, joint=BoltJoint(spacing=6e-5, rotation_factor=1e3))['line_deflection_m'] * 1e3:.1f} mm")
+    tr = support_trend(V, F, fp, metal, thick, sup)
+    print("support trend: distance", np.round(tr["distance_m"], 2).tolist())
+    print("  depth m", np.round(tr["depth_m"], 3).tolist())
+    print("  E·t MN/m", np.round(np.array(tr["Et_N_per_m"]) / 1e6, 0).tolist())
+    print("  Spearman rho", {k: round(v, 2) for k, v in tr["spearman"].items()})
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--quads", type=int, default=2000)
     ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--canopy", default=None, help="a layout directory (formfound.json): the structural diagnosis")
+    ap.add_argument("--scene", default="scenes/canopy.toml")
     a = ap.parse_args()
+    if a.canopy:
+        canopy(a)
+        return
     model = build(a.quads)
-    ours, t_ours = timed(lambda: solve(model), a.repeat)
-    ref, t_ref = timed(lambda: solve_opensees(model), max(1, a.repeat // 2))
+    ours, t_ours, c_ours = timed(lambda: solve(model), a.repeat)
+    ref, t_ref, c_ref = timed(lambda: solve_opensees(model), max(1, a.repeat // 2))
     scale = np.abs(ref[:, :3]).max()
     diff = np.abs(ours.displacements[:, :3] - ref[:, :3]).max() / scale
     print(f"quads {len(model.quads)}  nodes {len(model.nodes)}  dofs {model.n_dof}")
-    print(f"twin MITC4 solve (assembly + factorisation + stresses): {t_ours * 1e3:.0f} ms (median of {a.repeat})")
-    print(f"OpenSeesPy ShellMITC4 (model build + solve):            {t_ref * 1e3:.0f} ms")
+    print(f"twin MITC4 solve (assembly + factorisation + stresses): {t_ours * 1e3:.0f} ms wall, {c_ours * 1e3:.0f} ms CPU (median of {a.repeat})")
+    print(f"OpenSeesPy ShellMITC4 (model build + solve):            {t_ref * 1e3:.0f} ms wall, {c_ref * 1e3:.0f} ms CPU")
     print(f"speed ratio OpenSees / twin: {t_ref / t_ours:.1f}x")
     print(f"max |u_twin - u_opensees| / max |u|: {diff:.2e}   max deflection {ours.max_deflection * 1e3:.3f} mm")
 

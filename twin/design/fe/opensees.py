@@ -18,7 +18,7 @@ _VERBOSE = False
 
 
 def solve_opensees(model: ShellModel, element: str = "ShellMITC4", nonlinear: bool = False, steps: int = 10,
-                   tol: float = 1e-6, max_iter: int = 100) -> np.ndarray:
+                   tol: float = 1e-6, max_iter: int = 100, rigid_joints: bool = False) -> np.ndarray:
     """Nodal displacements (n, 6) of ``model`` computed by OpenSeesPy.
 
     Args:
@@ -29,12 +29,13 @@ def solve_opensees(model: ShellModel, element: str = "ShellMITC4", nonlinear: bo
             full Newton, the load applied in ``steps`` equal increments); the zero-length
             joint springs act in the global axes (their relative motion stays small).
             Captures membrane action of thin sheet at deflections of many thicknesses.
+        rigid_joints: join the spring node pairs by ``equalDOF`` instead (all six DOFs).
     Raises:
         RuntimeError: the analysis did not converge (at the load fraction reached).
     """
     import openseespy.opensees as ops
 
-    if nonlinear:
+    if nonlinear and element != "ShellNLDKGQ":
         element = "ASDShellQ4"
 
     ops.wipe()
@@ -51,9 +52,12 @@ def solve_opensees(model: ShellModel, element: str = "ShellMITC4", nonlinear: bo
         if key not in sections:
             sections[key] = len(sections) + 1
             ops.section("ElasticMembranePlateSection", sections[key], *map(float, key))
-        extra = ["-corotational"] if nonlinear else []
+        extra = ["-corotational"] if nonlinear and element == "ASDShellQ4" else []
         ops.element(element, e + 1, *[int(n) + 1 for n in q], sections[key], *extra)
-    if model.springs is not None and len(model.springs):
+    if rigid_joints and model.springs is not None and len(model.springs):
+        for a, b in model.springs:
+            ops.equalDOF(int(a) + 1, int(b) + 1, 1, 2, 3, 4, 5, 6)
+    elif model.springs is not None and len(model.springs):
         for k, ((a, b), kk) in enumerate(zip(model.springs, model.spring_stiffness)):
             mats = []
             for d in range(DOF):
@@ -69,7 +73,7 @@ def solve_opensees(model: ShellModel, element: str = "ShellMITC4", nonlinear: bo
             ops.load(i + 1, *map(float, row))
     ops.system("UmfPack" if nonlinear else "SparseGeneral")
     ops.numberer("RCM")
-    ops.constraints("Plain")
+    ops.constraints("Transformation" if rigid_joints else "Plain")
     if nonlinear:
         ops.test("NormDispIncr", tol, max_iter, 2 if _VERBOSE else 0)
         ops.algorithm("KrylovNewton")
