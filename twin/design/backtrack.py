@@ -39,7 +39,12 @@ class _Search:
         self.cand = cand
         self.rules = rules
         self.params = params
-        self.opts = _Options(cand, rules.allow_mirror)
+        # what depends on the candidates alone is kept on them (the loop searches one stock
+        # with thousands of parameter sets): the option index and who shares material
+        cache = cand.__dict__.setdefault("_search_cache", {})
+        if rules.allow_mirror not in cache:
+            cache[rules.allow_mirror] = _Options(cand, rules.allow_mirror)
+        self.opts = cache[rules.allow_mirror]
         rng = np.random.default_rng(params.seed)
         self.jitter = rng.random(len(cand)) * (1e-3 if params.restart == 0 else 0.3)
         pr = params.priorities or {}
@@ -108,6 +113,11 @@ class _Search:
 
     def _init_usage(self) -> None:
         c = self.cand
+        self._block = np.zeros(len(c), dtype=int)
+        cache = c.__dict__.setdefault("_search_cache", {})
+        if "shares" in cache:
+            self._shares = cache["shares"]
+            return
         by_piece: dict[int, list[int]] = {}
         for i, p in enumerate(c.pidx):
             by_piece.setdefault(int(p), []).append(i)
@@ -118,7 +128,7 @@ class _Search:
                 self._shares.append(np.array(group))
             else:
                 self._shares.append(np.array([j for j in group if c.frag[j] < 0 or c.frag[j] == c.frag[i]]))
-        self._block = np.zeros(len(c), dtype=int)
+        cache["shares"] = self._shares
 
     # -- slots -----------------------------------------------------------------------------
     def slot_mode(self, s: int, t: float, delta: int) -> tuple[str, float] | None:
