@@ -30,7 +30,7 @@ except ImportError:  # pragma: no cover - only without numba
         return (lambda f: f) if not a or not callable(a[0]) else a[0]
 
 __all__ = ["ENABLED", "planarity", "straightness", "isometry", "fold", "inside", "flap", "edge_match",
-           "contains", "planarity_max", "surface_gn", "surface_eval"]
+           "contains", "planarity_max", "surface_gn", "surface_eval", "lbfgs_first", "lbfgs_second"]
 
 
 @njit(cache=True)
@@ -438,3 +438,33 @@ def surface_eval(uv, tab):
         ln = max(np.sqrt(nx * nx + ny * ny + nz * nz), 1e-300)
         N[p, 0], N[p, 1], N[p, 2] = nx / ln, ny / ln, nz / ln
     return S, N
+
+
+@njit(cache=True)
+def lbfgs_first(q, S, Y, rho, order, alpha):
+    """First loop of the L-BFGS two-loop recursion, newest pair first, in place on ``q`` (n,);
+    ``S``, ``Y`` (m, n) ring buffers, ``rho`` (m,) = 1 / (y·s), ``order`` the slots oldest
+    first; ``alpha`` (m,) receives the coefficients."""
+    for t in range(order.shape[0] - 1, -1, -1):
+        i = order[t]
+        a = 0.0
+        for j in range(q.shape[0]):
+            a += S[i, j] * q[j]
+        a *= rho[i]
+        alpha[i] = a
+        for j in range(q.shape[0]):
+            q[j] -= a * Y[i, j]
+
+
+@njit(cache=True)
+def lbfgs_second(r, S, Y, rho, order, alpha):
+    """Second loop, oldest pair first, in place on ``r`` (n,) = H0^-1 q."""
+    for t in range(order.shape[0]):
+        i = order[t]
+        bb = 0.0
+        for j in range(r.shape[0]):
+            bb += Y[i, j] * r[j]
+        bb *= rho[i]
+        c = alpha[i] - bb
+        for j in range(r.shape[0]):
+            r[j] += c * S[i, j]

@@ -25,6 +25,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from twin.design.formfind.goals import jit
 from twin.design.formfind.system import GoalSystem
 
 __all__ = ["SolveResult", "StopRule", "ProjectiveSolver"]
@@ -100,6 +101,25 @@ class SolveResult:
     max_move: float
     history: list[tuple[int, float, float]] = field(default_factory=list)  # (it, energy, move)
     factorisations: int = 0
+
+
+def _first(K, q, S, Y, rho, order, alpha) -> None:
+    """L-BFGS first loop (newest pair first), compiled or numpy; see :mod:`.kernels`."""
+    if K is not None:
+        K.lbfgs_first(q, S, Y, rho, order, alpha)
+        return
+    for i in order[::-1]:
+        alpha[i] = rho[i] * float(np.dot(S[i], q))
+        q -= alpha[i] * Y[i]
+
+
+def _second(K, r, S, Y, rho, order, alpha) -> None:
+    """L-BFGS second loop (oldest pair first)."""
+    if K is not None:
+        K.lbfgs_second(r, S, Y, rho, order, alpha)
+        return
+    for i in order:
+        r += (alpha[i] - rho[i] * float(np.dot(Y[i], r))) * S[i]
 
 
 class ProjectiveSolver:
@@ -212,59 +232,67 @@ class ProjectiveSolver:
         x = np.array(P0, dtype=float, copy=True)
         if F.size == 0 or self._lu is None:
             return SolveResult(P=x, iterations=0, converged=True, seconds=0.0, energy=0.0, max_move=0.0)
+        dF = s.diag[F]
+        inv_d = (1.0 / np.where(dF > 0, dF, 1.0))[:, None]
+
         def evaluate(xx: np.ndarray):
             _, b, KP, E = s.state(xx)
             g = (KP - b)[F]  # half the gradient on the free points
-            return E, g, b, KP
+            return E, g, b
 
-        E, g, b, KP = evaluate(x)
-        mv = float(np.abs(s.move_of(KP, b)).max())
+        E, g, b = evaluate(x)
+        mv = float(np.abs(g * inv_d).max())  # the Jacobi move, see GoalSystem.move
         hist = [(0, E, mv)]
         energies = [E]
-        S: list[np.ndarray] = []
-        Y: list[np.ndarray] = []
+        m = max(1, self.memory)
+        n = g.size
+        # curvature pairs in ring buffers; ``order``: their slots, oldest first
+        S = np.zeros((m, n))
+        Y = np.zeros((m, n))
+        rho = np.zeros(m)
+        alpha = np.zeros(m)
+        order: list[int] = []
+        K = jit()
         converged = False
         it = 0
-        m = max(1, self.memory)
+        xF = x[F]
         while it < stop.max_iter:
             it += 1
-            # two-loop recursion with H0 = K^-1
-            q = g.copy()
-            alphas = []
-            for si, yi in zip(reversed(S), reversed(Y)):
-                rho = 1.0 / float(np.vdot(yi, si))
-                a = rho * float(np.vdot(si, q))
-                alphas.append((a, rho, si, yi))
-                q -= a * yi
-            r = self._apply_Kinv(q)
-            for a, rho, si, yi in reversed(alphas):
-                bb = rho * float(np.vdot(yi, r))
-                r += (a - bb) * si
+            # two-loop recursion with the initial Hessian H0 (see _factorise)
+            q = g.ravel().copy()
+            o = np.array(order, dtype=np.int64)
+            if len(o):
+                _first(K, q, S, Y, rho, o, alpha)
+            r = self._apply_Kinv(q.reshape(-1, 3)).ravel()
+            if len(o):
+                _second(K, r, S, Y, rho, o, alpha)
             d = -r
-            gd = float(np.vdot(g, d))
+            gd = float(np.dot(g.ravel(), d))
             if not gd < 0:  # not a descent direction: restart from the plain step
-                S.clear()
-                Y.clear()
-                d = -self._apply_Kinv(g)
-                gd = float(np.vdot(g, d))
+                order.clear()
+                d = -self._apply_Kinv(g).ravel()
+                gd = float(np.dot(g.ravel(), d))
+            d3 = d.reshape(-1, 3)
             step = 1.0
             while True:
+                xnF = xF + step * d3
                 xn = x.copy()
-                xn[F] = x[F] + step * d
-                En, gn, bn, KPn = evaluate(xn)
+                xn[F] = xnF
+                En, gn, bn = evaluate(xn)
                 if En <= E + 1e-4 * 2.0 * step * gd or step < 1e-4:
                     break
                 step *= 0.5
-            sv = (xn[F] - x[F]).ravel()
+            sv = (xnF - xF).ravel()
             yv = (gn - g).ravel()
-            if float(np.vdot(sv, yv)) > 1e-30:
-                S.append(sv.reshape(-1, 3))
-                Y.append(yv.reshape(-1, 3))
-                if len(S) > m:
-                    S.pop(0)
-                    Y.pop(0)
-            x, E, g, b, KP = xn, En, gn, bn, KPn
-            mv = float(np.abs(s.move_of(KP, b)).max())
+            sy = float(np.dot(sv, yv))
+            if sy > 1e-30:
+                slot = len(order) if len(order) < m else order.pop(0)
+                S[slot] = sv
+                Y[slot] = yv
+                rho[slot] = 1.0 / sy
+                order.append(slot)
+            x, xF, E, g, b = xn, xnF, En, gn, bn
+            mv = float(np.abs(g * inv_d).max())
             hist.append((it, E, mv))
             energies.append(E)
             if stop.done(it, mv, energies, x):
