@@ -262,3 +262,22 @@ def test_meshgraph_gives_outlines_and_metal(ff):
     assert s0.metal == stock[0]["metal"] and s0.outline == tuple(tuple(v) for v in stock[0]["outline"])
     plan, _ = build_plan(ff, sources)
     assert all(p.stock_outline is not None for p in plan.pieces)  # the cut-in-stock check ran
+
+
+def test_pattern_that_does_not_develop_its_3d_faces_is_refused(ff):
+    """A form-finding that stopped short leaves flat patterns and 3D faces apart (canopy seed 2 at
+    one stage: 350 edges off by up to 112 mm, reported as holes missing by 34 mm): refused up front,
+    naming the worst piece, face and edge."""
+    import dataclasses
+
+    from twin.fab.plan import check_pattern_develops
+
+    check_pattern_develops(ff)  # the fixture develops (within 1 mm)
+    p = ff.pieces[0]
+    f2 = [list(v) for v in p.faces_2d[0]]
+    f2[1] = [f2[1][0] + 0.003, f2[1][1]]  # one corner of the flat pattern 3 mm off
+    bad = dataclasses.replace(ff, pieces=(dataclasses.replace(p, faces_2d=(tuple(map(tuple, f2)),) + p.faces_2d[1:]),)
+                              + ff.pieces[1:])
+    with pytest.raises(FabricationError, match=rf"piece {p.piece_id}: face 1, edge [12] is .* mm in the flat pattern "
+                                               r"but .* mm in the form-found 3D shape \(2 edges of 1 pieces"):
+        check_pattern_develops(bad)

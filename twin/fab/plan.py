@@ -52,8 +52,8 @@ from twin.records.fab import FabPlan, RobotSpec, Tooling
 if TYPE_CHECKING:  # the design stage's record; imported where it is used
     from twin.records.formfind import FormFound, FormFoundPiece
 
-__all__ = ["HOLE_PAIR_TOLERANCE", "PieceSource", "Bolt", "FlapFold", "joint_holes", "joint_geometry", "build_plan",
-           "assembly_record"]
+__all__ = ["HOLE_PAIR_TOLERANCE", "PieceSource", "Bolt", "FlapFold", "joint_holes", "joint_geometry",
+           "check_pattern_develops", "build_plan", "assembly_record"]
 
 #: Drill holes of a joint must meet within this distance after folding (m).
 HOLE_PAIR_TOLERANCE = 0.001
@@ -322,6 +322,36 @@ def joint_geometry(ff: FormFound, d0: float | None = None,
     return bolts, flap_folds
 
 
+def check_pattern_develops(ff: FormFound, tol: float = HOLE_PAIR_TOLERANCE) -> None:
+    """Refuse a form-found solution whose flat patterns do not develop its 3D faces.
+
+    Each face's 2D pattern (what is cut) must be congruent with its 3D face (what is assembled):
+    edge for edge the same length within ``tol`` (m; the hole-pairing tolerance, since a joint's
+    holes inherit the error).  A form-finding that stopped short of convergence leaves them
+    apart; nothing cut from such a pattern fits, so :class:`FabricationError` names the worst
+    piece, face and edge with both lengths and how many edges are off."""
+    bad = []
+    for p in ff.pieces:
+        for fi, (f2, f3) in enumerate(zip(p.faces_2d, p.faces_3d)):
+            n = len(f2)
+            if len(f3) != n:
+                raise FabricationError(f"piece {p.piece_id}: face {fi + 1} has {n} corners in its flat pattern but "
+                                       f"{len(f3)} in 3D; the form-found solution is inconsistent")
+            for k in range(n):
+                l2 = math.dist(f2[k], f2[(k + 1) % n])
+                l3 = math.dist(f3[k], f3[(k + 1) % n])
+                if abs(l2 - l3) > tol:
+                    bad.append((abs(l2 - l3), p.piece_id, fi, k, l2, l3))
+    if bad:
+        e, pid, fi, k, l2, l3 = max(bad)
+        pieces = len({b[1] for b in bad})
+        raise FabricationError(
+            f"piece {pid}: face {fi + 1}, edge {k + 1} is {l2 * 1e3:.1f} mm in the flat pattern but {l3 * 1e3:.1f} mm in "
+            f"the form-found 3D shape ({len(bad)} edges of {pieces} pieces differ by more than {tol * 1e3:g} mm): the "
+            f"form-finding's 2D patterns do not develop its 3D faces (not converged), so the cut pieces would not "
+            f"fit; form-find the solution again (settled mode) or choose another one")
+
+
 def _top_face_up(p: FormFoundPiece) -> bool:
     """True when the piece's pattern faces run counter-clockwise (top face = normal side)."""
     if not p.faces_2d:
@@ -346,8 +376,9 @@ def build_plan(ff: FormFound, sources: dict[str, PieceSource], order: Sequence[s
             cell's die set :data:`twin.fab.tooling.DIE_SET`).
 
     Raises:
-        FabricationError: a piece without metal/thickness, a fold the die cannot make, a cut
-            outside its stock outline, holes that do not pair (each names the piece).
+        FabricationError: flat patterns that do not develop the 3D faces
+            (:func:`check_pattern_develops`), a piece without metal/thickness, a fold the die
+            cannot make, a cut outside its stock outline, holes that do not pair (each names the piece).
     """
     from twin.fab.robot import kr6_r900_sixx
 
@@ -355,6 +386,7 @@ def build_plan(ff: FormFound, sources: dict[str, PieceSource], order: Sequence[s
     table = table or default_table()
     if not ff.pieces:
         raise FabricationError("the form-found solution has no pieces")
+    check_pattern_develops(ff)
     unbolted: list[tuple[str, str, str]] = []
     bolts, flap_folds = joint_geometry(ff, unbolted=unbolted)
     flaps_of: dict[int, list[FlapFold]] = {}
