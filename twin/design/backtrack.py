@@ -411,6 +411,12 @@ class _Search:
         self.delta = np.zeros(len(self.specs) + 1, dtype=int)
 
 
+def _req1(sa, t: float, f: float) -> float:
+    """:func:`twin.design.placement._req` at one station (the same arithmetic)."""
+    h2, hh = sa.at(t)
+    return float(np.sqrt(h2 + (hh * f) ** 2))
+
+
 def _placed_records(search: _Search) -> list[list[PlacedPiece]]:
     c, o, rules = search.cand, search.opts, search.rules
     joints = [[pl.t + pl.ell - rules.overlap / 2 for pl in strip[:-1]] for strip in search.strips]
@@ -457,7 +463,7 @@ def _placed_records(search: _Search) -> list[list[PlacedPiece]]:
                 piece_id=c.piece_ids[ci], strip=s, slot=k, start=float(t0), length=float(pl.ell),
                 piece_length=L, mirrored=bool(mir), rotated=bool(rot), fragment=fr,
                 widths=(float(o.w0[pl.opt]), w_end),
-                required_widths=(float(_req(sa, t0, f)), float(_req(sa, t1, f))),
+                required_widths=(_req1(sa, t0, f), _req1(sa, t1, f)),
                 fold_depth=h, fold_lines=tuple(lines), fold_stations=tuple((float(a), float(b)) for a, b in fst),
                 quad=tuple((float(x), float(y)) for x, y in quad), metal=c.metal[ci], thickness=float(c.thickness[ci]),
             ))
