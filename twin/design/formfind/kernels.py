@@ -34,10 +34,12 @@ __all__ = ["ENABLED", "planarity", "straightness", "isometry", "fold", "inside",
 
 
 @njit(cache=True)
-def _eig3(C):
-    """Eigenvalues (3,) and eigenvectors (columns of (3, 3)) of a symmetric 3×3 matrix."""
-    A = C.copy()
-    V = np.eye(3)
+def _eig3(A, V, w):
+    """Eigen-decomposition of the symmetric 3×3 ``A`` (destroyed) in place: eigenvalues into
+    ``w`` (3,), eigenvectors into the columns of ``V`` (3, 3)."""
+    for a in range(3):
+        for b in range(3):
+            V[a, b] = 1.0 if a == b else 0.0
     for _ in range(60):
         off = A[0, 1] ** 2 + A[0, 2] ** 2 + A[1, 2] ** 2
         scale = A[0, 0] ** 2 + A[1, 1] ** 2 + A[2, 2] ** 2
@@ -67,10 +69,8 @@ def _eig3(C):
                 vkp, vkq = V[kk, p], V[kk, q]
                 V[kk, p] = c * vkp - s * vkq
                 V[kk, q] = s * vkp + c * vkq
-    w = np.empty(3)
     for i in range(3):
         w[i] = A[i, i]
-    return w, V
 
 
 @njit(cache=True)
@@ -93,19 +93,23 @@ def _centred(P, row, k, C):
 
 
 @njit(cache=True)
-def _principal(C, k, smallest):
-    """Unit eigenvector of the smallest (or largest) eigenvalue of ``C[:k]^T C[:k]``."""
-    M = np.zeros((3, 3))
+def _principal(C, k, smallest, M, V, w, n):
+    """Unit eigenvector of the smallest (or largest) eigenvalue of ``C[:k]^T C[:k]`` into
+    ``n`` (3,); ``M``, ``V`` (3, 3) and ``w`` (3,) are work space."""
+    for a in range(3):
+        for b in range(3):
+            M[a, b] = 0.0
     for i in range(k):
         for a in range(3):
-            for b in range(3):
+            for b in range(a, 3):
                 M[a, b] += C[i, a] * C[i, b]
-    w, V = _eig3(M)
+    M[1, 0], M[2, 0], M[2, 1] = M[0, 1], M[0, 2], M[1, 2]
+    _eig3(M, V, w)
     j = 0
     for i in range(1, 3):
         if (smallest and w[i] < w[j]) or (not smallest and w[i] > w[j]):
             j = i
-    return V[:, j].copy()
+    n[0], n[1], n[2] = V[0, j], V[1, j], V[2, j]
 
 
 @njit(cache=True)
@@ -114,9 +118,13 @@ def planarity(P, idx):
     g, k = idx.shape
     out = np.empty((g, k, 3))
     C = np.empty((k, 3))
+    M = np.empty((3, 3))
+    V = np.empty((3, 3))
+    w = np.empty(3)
+    n = np.empty(3)
     for m in range(g):
         _centred(P, idx[m], k, C)
-        n = _principal(C, k, True)
+        _principal(C, k, True, M, V, w, n)
         for i in range(k):
             d = C[i, 0] * n[0] + C[i, 1] * n[1] + C[i, 2] * n[2]
             for a in range(3):
@@ -130,9 +138,13 @@ def planarity_max(P, idx):
     g, k = idx.shape
     out = np.zeros(g)
     C = np.empty((k, 3))
+    M = np.empty((3, 3))
+    V = np.empty((3, 3))
+    w = np.empty(3)
+    n = np.empty(3)
     for m in range(g):
         _centred(P, idx[m], k, C)
-        n = _principal(C, k, True)
+        _principal(C, k, True, M, V, w, n)
         for i in range(k):
             d = abs(C[i, 0] * n[0] + C[i, 1] * n[1] + C[i, 2] * n[2])
             if d > out[m]:
@@ -146,9 +158,13 @@ def straightness(P, idx):
     g, k = idx.shape
     out = np.empty((g, k, 3))
     C = np.empty((k, 3))
+    M = np.empty((3, 3))
+    V = np.empty((3, 3))
+    w = np.empty(3)
+    d = np.empty(3)
     for m in range(g):
         _centred(P, idx[m], k, C)
-        d = _principal(C, k, False)
+        _principal(C, k, False, M, V, w, d)
         for i in range(k):
             s = C[i, 0] * d[0] + C[i, 1] * d[1] + C[i, 2] * d[2]
             for a in range(3):
@@ -211,27 +227,14 @@ def isometry(P, idx):
 
 
 @njit(cache=True)
-def _unit3(v):
-    n = np.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
-    n = max(n, 1e-300)
-    return v / n
-
-
-@njit(cache=True)
-def _cross3(a, b):
-    out = np.empty(3)
-    out[0] = a[1] * b[2] - a[2] * b[1]
-    out[1] = a[2] * b[0] - a[0] * b[2]
-    out[2] = a[0] * b[1] - a[1] * b[0]
-    return out
-
-
-@njit(cache=True)
-def _rot(v, e, ang):
+def _rot_into(T, row, xi, vx, vy, vz, ex, ey, ez, ang):
+    """``T[row] = xi + R(e, ang) v`` (Rodrigues), scalars only."""
     c = np.cos(ang)
     s = np.sin(ang)
-    ev = e[0] * v[0] + e[1] * v[1] + e[2] * v[2]
-    return v * c + _cross3(e, v) * s + e * (ev * (1.0 - c))
+    ev = (ex * vx + ey * vy + ez * vz) * (1.0 - c)
+    T[row, 0] = xi[0] + vx * c + (ey * vz - ez * vy) * s + ex * ev
+    T[row, 1] = xi[1] + vy * c + (ez * vx - ex * vz) * s + ey * ev
+    T[row, 2] = xi[2] + vz * c + (ex * vy - ey * vx) * s + ez * ev
 
 
 @njit(cache=True)
@@ -246,24 +249,29 @@ def fold(P, idx, angle, sign, inequality):
         xj = P[idx[m, 1]]
         xa = P[idx[m, 2]]
         xb = P[idx[m, 3]]
-        e = _unit3(xj - xi)
-        ra = xa - xi
-        ra = ra - (ra[0] * e[0] + ra[1] * e[1] + ra[2] * e[2]) * e
-        rb = xb - xi
-        rb = rb - (rb[0] * e[0] + rb[1] * e[1] + rb[2] * e[2]) * e
-        u1 = _unit3(ra)
-        u2 = _cross3(e, u1)
-        theta = np.arctan2(-(rb[0] * u2[0] + rb[1] * u2[1] + rb[2] * u2[2]),
-                           -(rb[0] * u1[0] + rb[1] * u1[1] + rb[2] * u1[2]))
+        ex, ey, ez = xj[0] - xi[0], xj[1] - xi[1], xj[2] - xi[2]
+        ln = max(np.sqrt(ex * ex + ey * ey + ez * ez), 1e-300)
+        ex, ey, ez = ex / ln, ey / ln, ez / ln
+        ax, ay, az = xa[0] - xi[0], xa[1] - xi[1], xa[2] - xi[2]
+        bx, by, bz = xb[0] - xi[0], xb[1] - xi[1], xb[2] - xi[2]
+        t = ax * ex + ay * ey + az * ez
+        rax, ray, raz = ax - t * ex, ay - t * ey, az - t * ez
+        t = bx * ex + by * ey + bz * ez
+        rbx, rby, rbz = bx - t * ex, by - t * ey, bz - t * ez
+        ln = max(np.sqrt(rax * rax + ray * ray + raz * raz), 1e-300)
+        u1x, u1y, u1z = rax / ln, ray / ln, raz / ln
+        u2x, u2y, u2z = ey * u1z - ez * u1y, ez * u1x - ex * u1z, ex * u1y - ey * u1x
+        theta = np.arctan2(-(rbx * u2x + rby * u2y + rbz * u2z), -(rbx * u1x + rby * u1y + rbz * u1z))
         if inequality:
             tgt = 0.0 if theta * sign[m] < 0.0 else theta
         else:
             tgt = angle[m]
         delta = tgt - theta
-        T[0] = xi
-        T[1] = xj
-        T[2] = xi + _rot(xa - xi, e, -0.5 * delta)
-        T[3] = xi + _rot(xb - xi, e, 0.5 * delta)
+        for a in range(3):
+            T[0, a] = xi[a]
+            T[1, a] = xj[a]
+        _rot_into(T, 2, xi, ax, ay, az, ex, ey, ez, -0.5 * delta)
+        _rot_into(T, 3, xi, bx, by, bz, ex, ey, ez, 0.5 * delta)
         for a in range(3):
             mu = 0.25 * (T[0, a] + T[1, a] + T[2, a] + T[3, a])
             for i in range(4):
@@ -386,25 +394,27 @@ def edge_match(P, idx):
 
 
 @njit(cache=True)
-def _bilinear(tab, u, v):
-    """Tabulated ``S, Su, Sv`` (9,) at normalised parameters ``(u, v)``."""
+def _bilinear(tab, u, v, val):
+    """Tabulated ``S, Su, Sv`` into ``val`` (9,) at normalised parameters ``(u, v)``."""
     m = tab.shape[0] - 1
     fu, fv = u * m, v * m
     i = min(int(fu), m - 1)
     j = min(int(fv), m - 1)
     a, b = fu - i, fv - j
-    return ((1 - a) * (1 - b) * tab[i, j] + a * (1 - b) * tab[i + 1, j]
-            + (1 - a) * b * tab[i, j + 1] + a * b * tab[i + 1, j + 1])
+    w00, w10, w01, w11 = (1 - a) * (1 - b), a * (1 - b), (1 - a) * b, a * b
+    for c in range(9):
+        val[c] = w00 * tab[i, j, c] + w10 * tab[i + 1, j, c] + w01 * tab[i, j + 1, c] + w11 * tab[i + 1, j + 1, c]
 
 
 @njit(cache=True)
 def surface_gn(x, uv, tab, steps, tol):
     """Gauss-Newton on ``|S(u, v) - x|^2`` per point, from ``uv`` (n, 2, updated in place),
     at most ``steps`` steps, each point stopping once its parameters move ≤ ``tol``."""
+    val = np.empty(9)
     for p in range(x.shape[0]):
         u, v = uv[p, 0], uv[p, 1]
         for _ in range(steps):
-            val = _bilinear(tab, u, v)
+            _bilinear(tab, u, v, val)
             r0, r1, r2 = x[p, 0] - val[0], x[p, 1] - val[1], x[p, 2] - val[2]
             a = val[3] * val[3] + val[4] * val[4] + val[5] * val[5]
             b = val[3] * val[6] + val[4] * val[7] + val[5] * val[8]
@@ -429,8 +439,9 @@ def surface_eval(uv, tab):
     n = uv.shape[0]
     S = np.empty((n, 3))
     N = np.empty((n, 3))
+    val = np.empty(9)
     for p in range(n):
-        val = _bilinear(tab, uv[p, 0], uv[p, 1])
+        _bilinear(tab, uv[p, 0], uv[p, 1], val)
         S[p, 0], S[p, 1], S[p, 2] = val[0], val[1], val[2]
         nx = val[4] * val[8] - val[5] * val[7]
         ny = val[5] * val[6] - val[3] * val[8]
