@@ -38,9 +38,17 @@ fab's 21-piece synthetic plan, 60 folds, in the plan's order):
   normal (377 N in one step): the piece was shoved 10 mm across the die in the first 5 ms,
   a 30 mm flap on U40 slid to the edge of its shoulder, and folds loaded 7–50° off (one
   diverged).  This was also the cause of an earlier 2.2° deep fold with whole faces.
+* **The two faces' collision geometry overlaps across the fold line** by
+  :data:`FOLD_OVERLAP_M` (0.5 mm; panels of a sheet never collide with each other): with the
+  faces ending exactly on the line, the punch's lowest line lay on both faces' vertical end
+  faces, and the capsule-vs-prism contact there came out with a horizontal normal on one face
+  only (72 N sideways on a 0.5 mm stainless piece on U20): the piece chattered, lifted and
+  was thrown 17 mm across the die, and a 4.7° fold loaded 9.5°.  With the overlap the punch
+  meets each face's top surface at its tangent point, as the lumped hinge's geometry wants.
 
-With these, all 60 folds of fab's single-die plan loaded within 0.2° of the stroke formula,
-and all 60 of its multi-die plan (U20–U80) within 0.06° (BENCHMARKS.md).
+With these, all 60 folds of fab's single-die plan loaded within 0.2° of the stroke formula;
+now all 60 of its multi-die synthetic plan (U20–U80) within 0.05° and all 186 of the demo's
+canopy plan within 0.02° (BENCHMARKS.md).
 
 Where the time goes (benchmarks/bench_sim.py, fab's synthetic plan): per 1 ms step about
 6 contacts (the two faces on shoulders and punch), 2–4 Newton iterations, nv = 6 + folds;
@@ -69,7 +77,10 @@ import numpy as np
 
 from twin.errors import SimulationError
 
-__all__ = ["PieceFoldResult", "fold_piece", "CLEAR_TILT_DEG"]
+__all__ = ["PieceFoldResult", "fold_piece", "CLEAR_TILT_DEG", "FOLD_OVERLAP_M"]
+
+#: The two faces' collision geometry reaches this far (m) across the fold line (module docstring).
+FOLD_OVERLAP_M = 5e-4
 
 #: With ``tooling_contacts="flat"``: a face (other than the two at the fold being pressed)
 #: tilted further than this from the die's plane by earlier folds does not touch the tooling.
@@ -148,7 +159,8 @@ def fold_piece(piece_id: str, outline, material, thickness: float, folds, k: int
         c = (p0 + p1) / 2
         region = [tuple(c + sx * hl * d + sy * hw * nrm) for sx, sy in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
     spec, pm = piece_spec(piece_id, outline, material, t, hinges, root_point=mid + 0.002 * nrm, name="p",
-                          contact_fold=k if tooling_contacts == "fold" else None, contact_region=region)
+                          contact_fold=k if tooling_contacts == "fold" else None, contact_region=region,
+                          contact_overlap=FOLD_OVERLAP_M if tooling_contacts == "fold" else 0.0)
     if pm.fold_joints[k] is None:
         raise SimulationError(f"piece {piece_id}: fold {k} closes a loop of faces (folds meeting at a junction "
                               "without a relief notch): the tree of lumped hinges has no hinge of its own for it")

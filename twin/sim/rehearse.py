@@ -4,7 +4,7 @@ Per piece (a :class:`~twin.records.fab.PiecePlan`):
 
 1. **locate** — the piece lies on the tracking-station table (ground truth: its centroid at
    the table centre, its long axis along world y); the located pose is the truth plus the vision stage's error
-   (σ = 0.3 mm, seeded) plus any injected ``pose-error``.
+   (σ = 0.1 mm and 0.5 mrad, seeded) plus any injected ``pose-error``.
 2. **mark** — every marking point is reached with the centre-punch TCP pointing down (IK,
    joint limits, collisions with table and die, clearance); the marks land where the
    located pose says, so a pose error shows as marks off the planned points (tolerance 1 mm).
@@ -62,7 +62,11 @@ __all__ = ["Faults", "parse_faults", "rehearse_plan", "cli_rehearse", "load_plan
 MARK_TOL_M = 0.001
 #: Height of the transport's via points above the table and the die (m).
 LIFT_M = 0.2
-VISION_SIGMA_M = 0.0003
+#: Located-pose error, σ per axis (m): the vision stage's floor, in-plane p95 ≤ 0.25 mm (a 2D
+#: normal's p95 is 2.45 σ; it measures 0.017 mm on its synthetic frames, BENCHMARKS.md).
+VISION_SIGMA_M = 0.0001
+#: Located-yaw error, σ (rad): the vision stage's measured yaw p95 0.060° (1.96 σ).
+VISION_YAW_SIGMA_RAD = 0.0005
 SPEED_OVERRIDE = 0.5
 #: Transport overrides tried in turn until the grip balance (nominal vacuum) holds.
 TRANSPORT_OVERRIDES = (SPEED_OVERRIDE, SPEED_OVERRIDE / 2, SPEED_OVERRIDE / 4)
@@ -160,7 +164,7 @@ def rehearse_piece(ctx: _Ctx, pp: PiecePlan, first: bool) -> PieceRehearsal:
         ang = ctx.rng.uniform(0, 2 * math.pi)
         err = err + f.pose_error * np.array([math.cos(ang), math.sin(ang)])
     pos_l = pos_t + np.array([err[0], err[1], 0.0])
-    yaw_l = yaw_t + ctx.rng.normal(0.0, 0.0005)
+    yaw_l = yaw_t + ctx.rng.normal(0.0, VISION_YAW_SIGMA_RAD)
 
     def w_loc(xy):  # piece point -> world, as the robot believes (located pose)
         return pos_l + _rz(yaw_l) @ np.array([xy[0], xy[1], 0.0])

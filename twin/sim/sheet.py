@@ -312,7 +312,7 @@ def _is_vec(x) -> bool:
 
 def piece_spec(piece_id: str, outline, material: Material, thickness: float, folds: list[FoldHinge],
                root_point=None, name: str | None = None, contact_fold: int | None = None,
-               contact_region=None) -> tuple[object, PieceModel]:
+               contact_region=None, contact_overlap: float = 0.0) -> tuple[object, PieceModel]:
     """MJCF (as an ``MjSpec``) of a piece with fold hinges; returns ``(spec, PieceModel)``.
 
     ``outline`` (n, 2) m, piece frame, ccw; ``folds`` in any order (each must separate two
@@ -324,8 +324,10 @@ def piece_spec(piece_id: str, outline, material: Material, thickness: float, fol
     ``contact_fold`` (a fold index): only the two faces at that fold get collision geoms,
     and only within ``contact_region`` ((m, 2) polygon, piece frame; default: the whole
     face) — the other faces are drawn but never collide (:mod:`twin.sim.fold` presses a
-    fold on sectional tooling that only those two faces touch).  Masses and inertias are
-    always those of the whole faces.
+    fold on sectional tooling that only those two faces touch).  ``contact_overlap`` (m): the
+    two faces' collision geometry reaches that far across the fold line (panels never collide
+    with each other), so no face's end stands under the punch's line (:mod:`twin.sim.fold`).
+    Masses and inertias are always those of the whole faces.
     """
     spec = _new_spec(name or piece_id)
     nm = name or piece_id
@@ -413,7 +415,10 @@ def piece_spec(piece_id: str, outline, material: Material, thickness: float, fol
         if contact_fold is None:
             _add_prism(spec, body, f"{nm}/face_{i}", local, thickness, cls, mujoco)
         elif i in contact_faces:
-            part = shp[i] if region is None else shp[i].intersection(region)
+            part = shp[i]
+            if contact_overlap > 0:
+                part = part.union(LineString(folds[contact_fold].line).buffer(contact_overlap, cap_style="flat"))
+            part = part if region is None else part.intersection(region)
             for j, g in enumerate(getattr(part, "geoms", [part])):
                 if g.geom_type == "Polygon" and g.area > 1e-8:
                     gp = g.simplify(1e-7)
