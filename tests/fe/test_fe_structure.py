@@ -123,3 +123,15 @@ def test_line_deflection_splits_into_free_edges_and_interior_lines_and_panels_ar
     assert p["panels"] == 2  # the two flanks of the V (77° apart), each one flat panel
     assert p["max_width_m"] == pytest.approx(np.hypot(0.05, 0.04), rel=1e-6)
     assert p["max_membrane_m"] <= p["max_linear_m"]
+
+
+def test_wind_acts_both_ways_and_uplift_is_resisted_by_the_weight():
+    from twin.constants import GRAVITY
+
+    nodes, faces, fp, anchors = folded_plate_faces(1)
+    res = analyse(nodes, faces, fp, ["aluminium"], [0.001], anchors, Loads(wind=300.0), refine=2)
+    down, up = res["cases"]["wind"], res["cases"]["wind_uplift"]
+    plan = 1.2 * 0.1  # the V's projected area
+    w = res["mass_kg"] * GRAVITY
+    assert down["reaction_total_N"][2] == pytest.approx(w + 300.0 * plan, rel=1e-6)
+    assert up["reaction_total_N"][2] == pytest.approx(w - 300.0 * plan, rel=1e-6)

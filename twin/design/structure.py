@@ -30,7 +30,7 @@ membrane action that a linear analysis does not have, so it overstates the local
 
 Load cases (characteristic, :class:`~twin.records.design.Loads`): ``self_weight``;
 ``snow`` = self-weight + uniform load on plan; ``wind`` = self-weight + pressure normal
-to the surface.  Results per case and the governing values: deflections (per mesh vertex
+to the surface, pushing down; ``wind_uplift`` = self-weight + the same pressure lifting.  Results per case and the governing values: deflections (per mesh vertex
 and max), self-weight mass, utilisation per face (surface von Mises / yield), reactions.
 """
 
@@ -330,8 +330,11 @@ def analyse(vertices, faces, face_piece, piece_metal, piece_thickness, anchors, 
     if loads.snow:
         cases["snow"] = dict(area_load_z=np.full(m, float(loads.snow)))
     if loads.wind:
-        # wind pushes along -normal of the target side (the face normal g3 points "up")
+        # wind pushes along -normal of the target side (the face normal g3 points "up");
+        # a canopy also takes it as suction from below (EN 1991-1-4 §7.3: net pressure
+        # coefficients of canopy roofs have both signs): the uplift case
         cases["wind"] = dict(pressure=np.full(m, -float(loads.wind)))
+        cases["wind_uplift"] = dict(pressure=np.full(m, float(loads.wind)))
     sols = solve_cases(model, cases, self_weight=bool(loads.self_weight))
     F = len(faces)
     lines = _line_vertices(faces)
