@@ -228,31 +228,43 @@ def _cmd_krl_run(args) -> int:
     return 0
 
 
+def _group(sub: argparse._SubParsersAction, name: str, help: str) -> argparse._SubParsersAction:
+    """A command group (``twin rsi|ee|krl``): bare, it prints its help; returns its subparsers."""
+    g = sub.add_parser(name, help=help)
+    g.set_defaults(func=None, _parser=g)
+    return g.add_subparsers(dest=f"{name}_command", metavar="COMMAND")
+
+
+def _robot_opts(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--flange", choices=("kuka", "tool0"), default="kuka",
+                   help="what $TOOL data is relative to: KUKA's $FLANGE (x out, as a KR C4; default) or the "
+                        "model's ROS-I tool0 flange (z out)")
+
+
+def _rsi_link_opts(p: argparse.ArgumentParser) -> None:
+    """The controller side's RSI options (``rsi serve`` and ``krl run --rsi-config``)."""
+    p.add_argument("--sensor", help="HOST:PORT of the sensor (default: the file's IP_NUMBER:PORT)")
+    p.add_argument("--cycle-ms", type=int, default=4, help="4 (IPO_FAST, default) or 12 (IPO)")
+    p.add_argument("--timeout", type=int, default=None,
+                   help="late cycles in a row before RSI stops (default: the file's, else 100)")
+    p.add_argument("--fast", action="store_true", help="RSI cycles back to back, not on the wall clock (CI)")
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     from twin.cli import common
 
-    def robot_opts(p):
-        p.add_argument("--flange", choices=("kuka", "tool0"), default="kuka",
-                       help="what $TOOL data is relative to: KUKA's $FLANGE (x out, as a KR C4; default) or the "
-                            "model's ROS-I tool0 flange (z out)")
-
-    rsi = sub.add_parser("rsi", help="KUKA RSI: the virtual controller and the sensor side")
-    rsi.set_defaults(func=None, _parser=rsi)
-    rs = rsi.add_subparsers(dest="rsi_command", metavar="COMMAND")
+    rs = _group(sub, "rsi", "KUKA RSI: the virtual controller and the sensor side")
     p = rs.add_parser("serve", parents=[common()], help="the virtual KR C4 controller driving the MuJoCo robot")
     p.add_argument("--config", required=True, help="RSI Ethernet configuration XML")
-    p.add_argument("--cycle-ms", type=int, default=4, help="4 (IPO_FAST, default) or 12 (IPO)")
-    p.add_argument("--timeout", type=int, default=None, help="late cycles in a row before RSI stops (default: the file's, else 100)")
     p.add_argument("--program", help="run this KRL .src (RSI active between RSI_ON and RSI_OFF)")
     p.add_argument("--out", help="with --program: trace directory")
     p.add_argument("--ee", default="sim", help="with --program: end effector (sim, serial, a port/URL, '' for none)")
-    p.add_argument("--sensor", help="HOST:PORT of the sensor (default: the file's IP_NUMBER:PORT)")
     p.add_argument("--bind", help="local HOST:PORT (default 127.0.0.1, any port)")
     p.add_argument("--cycles", type=int, default=None, help="stop after this many cycles")
     p.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
     p.add_argument("--log", help="per-cycle log, .csv (or .parquet with pyarrow)")
-    p.add_argument("--fast", action="store_true", help="cycles back to back, not on the wall clock (CI)")
-    robot_opts(p)
+    _rsi_link_opts(p)
+    _robot_opts(p)
     p.set_defaults(func=_cmd_rsi_serve)
     p = rs.add_parser("client", parents=[common()], help="the RSI sensor (cell PC side)")
     p.add_argument("--config", required=True, help="RSI Ethernet configuration XML")
@@ -270,9 +282,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="stop when nothing arrives for this long after the first packet (0: never; Ctrl-C ends it)")
     p.set_defaults(func=_cmd_rsi_client)
 
-    ee = sub.add_parser("ee", help="the simulated end effector on a serial port")
-    ee.set_defaults(func=None, _parser=ee)
-    es = ee.add_subparsers(dest="ee_command", metavar="COMMAND")
+    es = _group(sub, "ee", "the simulated end effector on a serial port")
     p = es.add_parser("serve", parents=[common()], help="serve on a pty (prints its path) or socket://127.0.0.1:PORT")
     p.add_argument("--url", default="pty")
     p.add_argument("--duration", type=float, default=None)
@@ -282,9 +292,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=_cmd_ee_serve)
 
-    krl = sub.add_parser("krl", help="run KRL programs in the twin")
-    krl.set_defaults(func=None, _parser=krl)
-    ks = krl.add_subparsers(dest="krl_command", metavar="COMMAND")
+    ks = _group(sub, "krl", "run KRL programs in the twin")
     p = ks.add_parser("run", parents=[common()], help="interpret a .src on the MuJoCo robot")
     p.add_argument("file", help="the .src")
     p.add_argument("--dat", help="the .dat (default: next to the .src)")
@@ -297,9 +305,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--max-wait", type=float, default=30.0, help="longest WAIT FOR (simulated s)")
     p.add_argument("--max-motions", type=int, default=None, help="stop cleanly before motion N+1 (reported as truncated)")
     p.add_argument("--rsi-config", help="RSI configuration: RSI_ON talks to a sensor over UDP")
-    p.add_argument("--sensor", help="HOST:PORT of the sensor (default: the file's IP_NUMBER:PORT)")
-    p.add_argument("--cycle-ms", type=int, default=4)
-    p.add_argument("--timeout", type=int, default=None)
-    p.add_argument("--fast", action="store_true", help="RSI cycles back to back, not on the wall clock")
-    robot_opts(p)
+    _rsi_link_opts(p)
+    _robot_opts(p)
     p.set_defaults(func=_cmd_krl_run)

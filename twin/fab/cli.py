@@ -63,6 +63,20 @@ def _tooling_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--die-depth", type=_positive, default=None, metavar="M", help="die channel depth (m; default 0.020)")
 
 
+def _cell_args(p: argparse.ArgumentParser) -> None:
+    """Spring-back table and robot options (``bend`` and ``plan``)."""
+    p.add_argument("--springback-table", default=None, metavar="FILE", help="calibrated spring-back table (JSON)")
+    p.add_argument("--robot", default="kr6_r900_sixx", help="robot model (kr6_r900_sixx, kr10_r1100_sixx)")
+    p.add_argument("--robot-capacity", type=_positive, default=None, metavar="N", help="robot pushing capacity (N)")
+
+
+def _group(sub: argparse._SubParsersAction, name: str, help: str, dest: str) -> argparse._SubParsersAction:
+    """A command group (``twin fab``, ``twin fab springback``): bare, it prints its help."""
+    g = sub.add_parser(name, help=help)
+    g.set_defaults(func=None, _parser=g)
+    return g.add_subparsers(dest=dest, metavar="COMMAND", parser_class=_OneLineParser)
+
+
 def _given_tooling(args: argparse.Namespace):
     """The one die the --die-* options describe, or ``None`` (choose per fold from the die set)."""
     from twin.fab.tooling import make_tooling
@@ -201,9 +215,7 @@ def _cmd_springback_add(args: argparse.Namespace) -> int:
 def register(sub: argparse._SubParsersAction) -> None:
     from twin.cli import common
 
-    p = sub.add_parser("fab", help="fabrication: bending physics, plans, DXF, KRL")
-    p.set_defaults(func=None, _parser=p)
-    fsub = p.add_subparsers(dest="fab_command", metavar="COMMAND", parser_class=_OneLineParser)
+    fsub = _group(sub, "fab", "fabrication: bending physics, plans, DXF, KRL", "fab_command")
 
     b = fsub.add_parser("bend", parents=[common()], help="one fold through the bending model (stroke, force, spring-back)")
     b.add_argument("--metal", required=True, help="galvanized_steel, stainless_steel, aluminium, copper")
@@ -211,9 +223,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     b.add_argument("--angle-deg", type=_positive, required=True, help="target bend angle after spring-back (deg, 0 = flat)")
     b.add_argument("--length", type=_positive, required=True, metavar="M", help="fold length (m)")
     _tooling_args(b)
-    b.add_argument("--springback-table", default=None, metavar="FILE", help="calibrated spring-back table (JSON)")
-    b.add_argument("--robot", default="kr6_r900_sixx", help="robot model (kr6_r900_sixx, kr10_r1100_sixx)")
-    b.add_argument("--robot-capacity", type=_positive, default=None, metavar="N", help="robot pushing capacity (N)")
+    _cell_args(b)
     b.add_argument("--json", action="store_true", help="print JSON")
     b.set_defaults(func=_cmd_bend)
 
@@ -223,9 +233,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     pl.add_argument("--stock", default=None, metavar="FILE", help="stock file (outlines, markers, metal, thickness); "
                     "with --db the inventory is used too and every piece must still be available or reserved")
     _tooling_args(pl)
-    pl.add_argument("--springback-table", default=None, metavar="FILE", help="calibrated spring-back table (JSON)")
-    pl.add_argument("--robot", default="kr6_r900_sixx", help="robot model (kr6_r900_sixx, kr10_r1100_sixx)")
-    pl.add_argument("--robot-capacity", type=_positive, default=None, metavar="N", help="robot pushing capacity (N)")
+    _cell_args(pl)
     pl.add_argument("--json", action="store_true", help="print the summary as JSON")
     pl.set_defaults(func=_cmd_plan)
 
@@ -234,9 +242,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     k.add_argument("--out", required=True, metavar="DIR", help="directory for NAME.src and NAME.dat")
     k.set_defaults(func=_cmd_krl)
 
-    s = fsub.add_parser("springback", help="spring-back tables")
-    s.set_defaults(func=None, _parser=s)
-    ssub = s.add_subparsers(dest="springback_command", metavar="COMMAND", parser_class=_OneLineParser)
+    ssub = _group(fsub, "springback", "spring-back tables", "springback_command")
     a = ssub.add_parser("add", parents=[common()], help="add a measured test bend to a table (created if missing)")
     a.add_argument("table", metavar="TABLE", help="spring-back table JSON file")
     a.add_argument("--metal", required=True)
