@@ -11,7 +11,11 @@
    (10 pieces): pieces/s.
 4. The canopy (``twin design layout --scene scenes/canopy.toml --seed 0``, or a layout directory
    given as the first argument): the floors (cuts inside stock, hole pairing, DXF audit) and the
-   robot/manual split per die, against U20 alone.
+   robot/manual split per die, against U20 alone and against the whole fold in one press (the
+   force model before strokes, same run); presses per fold; why the manual laps are manual and
+   how many a 21 mm lap (U40's flange) would let the robot fold; the motion plans' reach:
+   targets beyond the arm with the nominal station pose (baseline) and with the marking /
+   gripping / die placements of :mod:`twin.fab.poses` and :mod:`twin.fab.motion`.
 """
 
 from __future__ import annotations
@@ -143,6 +147,51 @@ def canopy(layout_dir: Path | None = None) -> dict:
     u20, _ = build_plan(ff, sources, order, dies=(DEFAULT_TOOLING,), source=str(d))
     u20_robot = collections.Counter("flap" if f.joint else "corrugation" for p in u20.pieces for f in p.folds
                                     if f.robot_ok)
+    # baseline: the whole fold in one press (a blade longer than every fold), the force model before strokes
+    import twin.fab.folds as folds_mod
+
+    from twin.records import Stroke
+
+    split = folds_mod.plan_strokes
+    folds_mod.plan_strokes = lambda length, blade, per_m, cap=math.inf, overhang=None: (
+        Stroke(0.0, length, 0.0, length, length, per_m * length),)
+    try:
+        whole, _ = build_plan(ff, sources, order, source=str(d))
+    finally:
+        folds_mod.plan_strokes = split
+    whole_robot = collections.Counter("flap" if f.joint else "corrugation" for p in whole.pieces for f in p.folds
+                                      if f.robot_ok)
+    presses = collections.Counter(len(f.strokes) for f, _, _ in folds if f.robot_ok)
+    # the manual laps: why, and what a 21 mm lap would allow (U40 needs >= 20 mm at these angles)
+    from twin.fab.folds import plan_fold
+    from twin.stock.materials import get_material
+
+    lap_why = collections.Counter()
+    wider = 0
+    for f, kind, p in folds:
+        if kind != "flap" or f.robot_ok:
+            continue
+        lap_why["no die fits the flap (by hand)" if f.die is None else
+                f"force on {f.die.name}, wider dies need longer flanges" if "flange" in f.manual_reason else
+                f"force on {f.die.name}"] += 1
+        g = plan_fold(get_material(p.metal), p.thickness, f.target_angle_rad, f.line, f.direction,
+                      flange_lengths=(0.021, 1.0), dies=DIE_SET, cut=p.cut)
+        wider += g.robot_ok
+    # reach: nominal station pose (no placement search) against the planned placements
+    from twin.fab.motion import CellFrames, motion_plan_for_piece, reach_violations
+
+    nominal_far = sum(bool(reach_violations(motion_plan_for_piece(p, get_material(p.metal).density,
+                                                                  CellFrames(mark_layout=False))))
+                      for p in plan.pieces)
+    notes = collections.Counter()
+    from twin.records import FabPlan, read_json
+
+    for p in FabPlan.from_dict(read_json(out / "plan.json")).pieces:  # with the motion plans' notes
+        for n in p.notes:
+            for key in ("marking: laid at", "marking: no single placement", "marks by hand", "gripping: laid at",
+                        "handling by hand", "along the die"):
+                if key in n:
+                    notes[key] += 1
     kinds = collections.Counter(kind for _, kind, _ in folds)
     shortened = [-f.flat_correction_m for f, _, _ in folds]
     json_sizes = collections.Counter(b.bolt for b in bolts)
@@ -151,7 +200,9 @@ def canopy(layout_dir: Path | None = None) -> dict:
             "no_stock": no_stock, "audit_errors": audit, "by": by, "kinds": kinds, "u20_robot": u20_robot,
             "max_pair_mm": max((b.error for b in bolts), default=0.0) * 1e3, "bolts": len(bolts),
             "bolt_sizes": dict(json_sizes), "max_flat_mm": max(shortened, default=0.0) * 1e3,
-            "residuals": dict(ff.residuals), "unbolted": len(plan.extra.get("unbolted_joints", ()))}
+            "residuals": dict(ff.residuals), "unbolted": len(plan.extra.get("unbolted_joints", ())),
+            "whole_robot": whole_robot, "presses": dict(sorted(presses.items())), "lap_why": dict(lap_why),
+            "laps_21mm_robot": wider, "nominal_far": nominal_far, "placement_notes": dict(notes)}
 
 
 def main() -> None:
@@ -175,7 +226,11 @@ def main() -> None:
     for (kind, die, ok), k in sorted(c["by"].items()):
         print(f"  {kind:12s} {die}  {'robot ' if ok else 'manual'}  {k}")
     print(f"  on U20 alone: robot folds {dict(c['u20_robot'])}")
-    print(f"  out of reach (pieces: moves): {c['summary']['out_of_reach']}")
+    print(f"  whole fold in one press (baseline, same run): robot folds {dict(c['whole_robot'])}")
+    print(f"  presses per robot fold: {c['presses']}")
+    print(f"  manual laps: {c['lap_why']}; with 21 mm laps {c['laps_21mm_robot']} of them would be the robot's")
+    print(f"  pieces with targets beyond the arm: {len(c['summary']['out_of_reach'])} "
+          f"(nominal station pose, no placement search: {c['nominal_far']}); placements: {c['placement_notes']}")
 
 
 if __name__ == "__main__":
