@@ -153,10 +153,20 @@ def build_shell(vertices: np.ndarray, faces: Sequence[Sequence[int]], face_piece
     quads_xyz = np.array(quads_xyz)
     elem_piece = np.array(elem_piece)
     elem_face = np.array(elem_face)
-    # merge nodes within a piece, never across pieces
+    # merge nodes within a piece, never across pieces: one lexicographic unique over
+    # (piece, rounded position); the nodes come out grouped by piece
+    pts = quads_xyz.reshape(-1, 3)
+    key = np.column_stack([np.repeat(elem_piece, 4), np.round(pts / (scale * 1e-9)).astype(np.int64)])
+    uniq, inv = np.unique(key, axis=0, return_inverse=True)
+    inv = inv.reshape(-1)
+    nodes_m = np.zeros((len(uniq), 3))
+    nodes_m[inv] = pts
+    quads_m = inv.reshape(-1, 4)
     nodes_all, quads_all, face_all, piece_all = [], [], [], []
+    if refine <= 1:
+        nodes_all, quads_all, face_all, piece_all = [nodes_m], [quads_m], [elem_face], [elem_piece]
     offset = 0
-    for p in np.unique(elem_piece):
+    for p in (np.unique(elem_piece) if refine > 1 else []):
         sel = np.flatnonzero(elem_piece == p)
         pts = quads_xyz[sel].reshape(-1, 3)
         key = np.round(pts / (scale * 1e-9)).astype(np.int64)
@@ -220,17 +230,28 @@ def _on_joint_edges(pairs, nodes, node_piece, V, faces, face_piece, tol) -> np.n
     for f, face in enumerate(faces):
         for a, b in zip(face, tuple(face[1:]) + tuple(face[:1])):
             owners.setdefault((min(int(a), int(b)), max(int(a), int(b))), set()).add(int(face_piece[f]))
-    allowed: set[tuple[int, int]] = set()  # (node, the other piece of a joint through it)
-    by_piece = {int(p): np.flatnonzero(node_piece == p) for p in np.unique(node_piece)}
-    for (a, b), ps in owners.items():
-        if len(ps) < 2:
-            continue
-        for p in ps:
-            cand = by_piece[p]
-            on = cand[_on_segment(nodes[cand], V[a], V[b], tol)]
-            allowed.update((int(n), int(q)) for n in on for q in ps if q != p)
-    keep = [(int(a), int(node_piece[b])) in allowed and (int(b), int(node_piece[a])) in allowed for a, b in pairs]
-    return pairs[np.array(keep, bool)]
+    by_pieces: dict[tuple[int, int], list[tuple[int, int]]] = {}
+    for e, ps in owners.items():
+        ps = sorted(ps)
+        for i in range(len(ps)):
+            for j in range(i + 1, len(ps)):
+                by_pieces.setdefault((ps[i], ps[j]), []).append(e)
+    pp = np.sort(np.column_stack([node_piece[pairs[:, 0]], node_piece[pairs[:, 1]]]), axis=1)
+    keep = np.zeros(len(pairs), bool)
+    order = np.lexsort((pp[:, 1], pp[:, 0]))
+    bounds = np.flatnonzero(np.any(np.diff(pp[order], axis=0) != 0, axis=1)) + 1
+    for grp in np.split(order, bounds):
+        edges = by_pieces.get((int(pp[grp[0], 0]), int(pp[grp[0], 1])))
+        if not edges:
+            continue  # the two pieces share no edge: a corner contact
+        P = nodes[pairs[grp, 0]]
+        A = V[[e[0] for e in edges]]
+        D = V[[e[1] for e in edges]] - A  # (k, 3)
+        s = np.clip(np.einsum("pkd,kd->pk", P[:, None, :] - A[None], D) / np.maximum(np.einsum("kd,kd->k", D, D), 1e-300),
+                    0.0, 1.0)
+        dist = np.linalg.norm(P[:, None, :] - (A[None] + s[:, :, None] * D[None]), axis=2)
+        keep[grp] = (dist <= tol).any(axis=1)
+    return pairs[keep]
 
 
 def _on_segment(P: np.ndarray, a: np.ndarray, b: np.ndarray, tol: float) -> np.ndarray:
