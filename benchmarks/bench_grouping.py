@@ -115,7 +115,7 @@ def split_case() -> None:
     c_plain = time.process_time() - c
     _, c_split, L = timed(lambda: group(sc, pieces, None, replace(p, split_at=(0.25, 0.5, 0.75))), 3)
     print(f"station split (arch, 1 corrugation, 6 wide + 14 half-width sheets): without splits {plain} "
-          f"({c_plain * 1e3:.0f} ms CPU, complete backtracking included); split_at (0.25, 0.5, 0.75): "
+          f"({c_plain * 1e3:.0f} ms CPU); split_at (0.25, 0.5, 0.75): "
           f"split {L.stats['splits'][0]} (a, branches, lanes after; lanes before {L.stats['lanes'][0]}), "
           f"{len(L.placed())} placements, cost {L.cost:.3f} m^2, {c_split * 1e3:.0f} ms CPU")
 

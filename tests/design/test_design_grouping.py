@@ -463,3 +463,15 @@ def test_stock_memo_follows_the_stock_content():
     thicker = [pieces[0], replace(pieces[1], thickness=0.002)]  # same ids, other sheet
     c2 = _candidates(thicker, _classified(thicker, _stock_key(thicker)), True, _stock_key(thicker))
     assert c2 is not c1 and c2.thickness.max() == pytest.approx(0.002)
+
+
+def test_group_complete_pass_runs_within_its_budget_and_still_reports():
+    sc = load_scene(ROOT / "scenes" / "arch.toml")
+    base = GroupingParams(corrugations=1, allow_partition=False)
+    msgs = []
+    for nodes in (0, 400):
+        with pytest.raises(DesignInfeasible) as e:
+            group(sc, _split_stock(), None, replace(base, complete_nodes=nodes))
+        msgs.append(str(e.value))
+    att = [int(m.split(" attempts")[0].rsplit("(", 1)[1]) for m in msgs]
+    assert att[1] > att[0]  # the complete pass tried configurations of its own

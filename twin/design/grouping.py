@@ -14,8 +14,9 @@ lanes or *branched* (one corrugation into several of the same total width, narro
 shallower) and searched again; with ``params.split_at`` it may also change its lane count
 at a station (:func:`twin.design.analysis.strips_for`).  The ranked search is incomplete
 on purpose (it fails fast); before giving up, a complete backtracking pass (every fitting
-option, no retry limits) runs within the node budget; when nothing helps,
-:class:`DesignInfeasible` names the deficit.  After the first complete corrugation the
+option, no retry limits) runs within a node budget (:func:`search` always, :func:`group`
+with ``params.complete_nodes`` > 0); when nothing helps, :class:`DesignInfeasible` names
+the deficit.  After the first complete corrugation the
 search goes on as branch and bound for a node budget, then a swap pass replaces pieces by
 cheaper unused ones that fit the same slot.  Everything is deterministic for a seed (node
 budgets, not time limits); restarts (``params.restarts``) try other first pieces and
@@ -252,11 +253,11 @@ def _group_once(scene: DesignScene, pieces: Sequence[Piece], classifications: Se
                 failed.add(branching[c] * lanes[c])
             if _DEBUG:
                 print("attempt", attempts, "fail", se.fail, "branching", branching, "lanes", lanes, "nodes", se.nodes)
-        if not done and params.complete:
+        if not done and params.complete and params.complete_nodes > 0:
             # the ranked search is incomplete (it fails fast); before giving up, complete
             # backtracking on each configuration that passes the width screen, in the same
             # order, sharing one node budget
-            left = params.max_nodes
+            left = params.complete_nodes
             splits[c] = None
             for branching[c], lanes[c] in configs:
                 if left <= 0:

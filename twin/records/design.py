@@ -202,7 +202,12 @@ class GroupingParams(Record):
             narrower only by the width tolerance.
         complete: when the ranked search (beam, back-jump and per-strip limits) finds no
             layout, search once more with complete backtracking (every fitting option at
-            every slot) within ``max_nodes`` before reporting the strips infeasible.
+            every slot) before reporting the strips infeasible: within ``max_nodes`` in
+            :func:`~twin.design.grouping.search` (fixed strips, small instances), within
+            ``complete_nodes`` per corrugation in :func:`~twin.design.grouping.group`.
+        complete_nodes: that budget in ``group``; default 0 (off): on the arch 40 % of random
+            genomes are infeasible, and 20,000 nodes made each cost 0.7 s instead of 0.04 s
+            for 2 rescued in 24 (1,000 nodes: 0.09 s, none rescued).
         split_at: span parameters (0 < a < 1) where a corrugation that no whole-length
             lane count fills may change its lane count (split at a station: one flank
             strip before, several narrower ones after, or the reverse; the transition is a
@@ -240,6 +245,7 @@ class GroupingParams(Record):
     restart: int = 0
     width_trim: float = 0.08
     complete: bool = True
+    complete_nodes: int = 0
     split_at: tuple[float, ...] = ()
 
 
