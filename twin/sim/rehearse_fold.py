@@ -149,7 +149,7 @@ def rehearse_folds(ctx, pp, mat, t: float, cut, die, reasons: list, notes: list,
         if abs(e) > ANGLE_TOL_DEG:
             reasons.append(f"fold {k}: angle {math.degrees(ach):.2f} deg vs target "
                            f"{math.degrees(fs.target_angle_rad):.2f} deg (error {e:+.2f} deg > ±{ANGLE_TOL_DEG:g})")
-        if q_bottom is not None:
+        if q_bottom is not None and fs.robot_ok:
             ctx.robot.set_tcp("ee/tcp_punch")
             model_cap = ctx.robot.push_capacity(q_bottom)
             if force > model_cap:
