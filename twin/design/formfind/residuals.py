@@ -22,7 +22,8 @@ import numpy as np
 from twin.design.formfind.goals import signed_fold_angle
 from twin.design.formfind.model import Built
 
-__all__ = ["planarity", "target_distance", "residuals", "cut_polygons", "flap_polygon", "fast_check", "FLAP_CHAMFER"]
+__all__ = ["planarity", "target_distance", "residuals", "cut_polygons", "flap_polygon", "fast_check",
+           "concave_pieces", "exact_violations", "FLAP_CHAMFER"]
 
 #: Overlap flaps are trapezoids: their ends are chamfered at 45° so neighbouring flaps do
 #: not collide at a corner and every flap point stays within the overlap width of its edge.
@@ -87,18 +88,29 @@ def cut_polygons(built: Built, P: np.ndarray):
     memo = getattr(built, "_cut_memo", None)  # the stop test, the residuals and the record ask alike
     if memo is not None and memo[0].shape == P.shape and np.array_equal(memo[0], P):
         return memo[1]
-    out = []
-    fp = np.asarray(built.model.face_piece)
-    for pc, ps in enumerate(built.model.pieces):
-        polys = [Polygon(P[list(built.face_pat[fi]), :2]) for fi in np.flatnonzero(fp == pc)]
-        body = unary_union([p if p.is_valid else p.buffer(0) for p in polys])
-        parts = [body]
-        for (ia, ib, w, sd) in built.flap_edges[pc]:
-            parts.append(Polygon(flap_polygon(P[ia, :2], P[ib, :2], w, sd)))
-        cut = unary_union(parts)
-        out.append(cut)
+    out = [_cut_polygon(built, P, pc) for pc in range(len(built.model.pieces))]
     built._cut_memo = (np.array(P, copy=True), out)
     return out
+
+
+def _cut_polygon(built: Built, P: np.ndarray, pc: int):
+    """The cut polygon of piece ``pc`` (see :func:`cut_polygons`): the polygon of its pattern's
+    boundary cycle (the faces' union where that is not a valid polygon) and its flaps."""
+    from shapely.geometry import Polygon
+    from shapely.ops import unary_union
+
+    cyc = built.boundary[pc]
+    body = Polygon(P[cyc, :2]) if len(cyc) >= 3 else None
+    if body is None or not body.is_valid:  # faces overlap or fold over: their union
+        fp = np.asarray(built.model.face_piece)
+        polys = [Polygon(P[list(built.face_pat[fi]), :2]) for fi in np.flatnonzero(fp == pc)]
+        body = unary_union([p if p.is_valid else p.buffer(0) for p in polys])
+    if not built.flap_edges[pc]:
+        return body
+    parts = [body]
+    for (ia, ib, w, sd) in built.flap_edges[pc]:
+        parts.append(Polygon(flap_polygon(P[ia, :2], P[ib, :2], w, sd)))
+    return unary_union(parts)
 
 
 def fast_check(built: Built, P: np.ndarray) -> np.ndarray:
@@ -134,6 +146,25 @@ def fast_check(built: Built, P: np.ndarray) -> np.ndarray:
     return ok
 
 
+def concave_pieces(built: Built) -> np.ndarray:
+    """Indices of the pieces whose stock outline is not convex, (c,) int.
+
+    For a convex outline :func:`fast_check` is exact: a polygon lies in the convex hull of
+    its vertices, and a convex outline holding every vertex (pattern points, flap corners)
+    holds that hull; only concave outlines need the polygon test (1 of the canopy's 78)."""
+    hit = getattr(built, "_concave", None)
+    if hit is None:
+        from shapely.geometry import Polygon
+
+        out = []
+        for k, ps in enumerate(built.model.pieces):
+            poly = Polygon(np.asarray(ps.outline, dtype=float))
+            if not poly.is_valid or poly.convex_hull.area - poly.area > 1e-9 * max(poly.area, 1e-300):
+                out.append(k)
+        hit = built._concave = np.asarray(out, dtype=np.int64)
+    return hit
+
+
 def exact_violations(built: Built, P: np.ndarray, pieces=None) -> list[int]:
     """Indices of the pieces (of ``pieces``, default all) whose cut polygon (faces' union plus
     flaps, :func:`cut_polygons`) is not inside their stock outline (within 1 µm): the exact
@@ -153,9 +184,10 @@ def exact_violations(built: Built, P: np.ndarray, pieces=None) -> list[int]:
             allowed.append(outline.buffer(_TOL))
         shapely.prepare(allowed)
         built._allowed = allowed
-    cuts = cut_polygons(built, P)
-    return [int(pc) for pc in (range(len(m.pieces)) if pieces is None else pieces)
-            if not allowed[pc].contains(cuts[pc])]
+    if pieces is None:
+        cuts = cut_polygons(built, P)
+        return [pc for pc in range(len(m.pieces)) if not allowed[pc].contains(cuts[pc])]
+    return [int(pc) for pc in pieces if not allowed[int(pc)].contains(_cut_polygon(built, P, int(pc)))]
 
 
 def residuals(built: Built, P: np.ndarray, exact_boundary: bool = True) -> dict:

@@ -20,7 +20,7 @@ import numpy as np
 from twin.design.formfind.dynamic_relaxation import DynamicRelaxationSolver
 from twin.design.formfind.model import Built, FormModel, build
 from twin.design.formfind.projective import ProjectiveSolver, SolveResult, StopRule
-from twin.design.formfind.residuals import exact_violations, fast_check, planarity, residuals
+from twin.design.formfind.residuals import concave_pieces, exact_violations, fast_check, planarity, residuals
 from twin.design.formfind.system import GoalSystem
 from twin.errors import FormFindingError
 
@@ -88,10 +88,13 @@ def form_find(model: FormModel, solver: str = "projective", planarity_tol: float
     system = GoalSystem(len(built.P0), built.groups, fixed=built.fixed)
     faces = [tuple(f) for f in model.faces]
 
+    concave = concave_pieces(built)
+
     def ok(P: np.ndarray) -> bool:
-        # cheap tests first; the exact polygon test (what the residuals report) gates the end
+        # cheap tests first; the exact polygon test (what the residuals report) gates the end:
+        # the vertex test is exact for convex outlines, so only concave ones need it here
         return bool(planarity(P, faces).max(initial=0.0) <= planarity_tol and fast_check(built, P).all()
-                    and not exact_violations(built, P))
+                    and not exact_violations(built, P, concave))
 
     cap = max_iter or (3000 if solver == "projective" else 500000)
     eng = ProjectiveSolver(system, method=method, memory=memory) if solver == "projective" else DynamicRelaxationSolver(system)
@@ -109,7 +112,7 @@ def form_find(model: FormModel, solver: str = "projective", planarity_tol: float
         P = res.P
         its += res.iterations
         inside = fast_check(built, P)
-        inside[exact_violations(built, P, np.flatnonzero(inside))] = False
+        inside[exact_violations(built, P, [k for k in concave if inside[k]])] = False
         flat = planarity(P, faces).max(initial=0.0) <= planarity_tol
         if (inside.all() and flat) or esc >= max_escalations or its >= cap or (left is not None and left <= 0):
             break
