@@ -88,7 +88,8 @@ def test_rigid_body_motions_cost_no_energy_on_a_folded_patch():
     assert np.abs(f).max() < 1e-6 * np.abs(K).max() * np.abs(u).max()
 
 
-def test_membrane_patch_test_on_distorted_mesh():
+@pytest.mark.parametrize("incompatible", [False, True])
+def test_membrane_patch_test_on_distorted_mesh(incompatible):
     nodes, quads = grid(1.0, 1.0, 2, 2)
     nodes[4, :2] += [0.13, -0.08]  # move the interior node
     fixed = np.zeros((len(nodes), 6), bool)
@@ -100,10 +101,33 @@ def test_membrane_patch_test_on_distorted_mesh():
     sx = 1e6  # Pa
     right = np.flatnonzero(nodes[:, 0] > 1 - 1e-9)
     loads[right, 0] = sx * T * np.array([0.25, 0.5, 0.25])[np.argsort(np.argsort(nodes[right, 1]))]
-    sol = solve(ShellModel(nodes, quads, E, NU, T, RHO, FY, fixed, loads, self_weight=False))
+    sol = solve(ShellModel(nodes, quads, E, NU, T, RHO, FY, fixed, loads, self_weight=False, incompatible=incompatible))
     # uniaxial stress: von Mises equals sx in every element, whatever its local frame
+    # (with the incompatible modes too: QM6's centre-Jacobian derivatives pass the patch test)
     np.testing.assert_allclose(sol.von_mises, sx, rtol=1e-6)
     np.testing.assert_allclose(sol.displacements[right, 0], sx / E, rtol=1e-6)
+
+
+def test_incompatible_modes_remove_the_membrane_locking_of_in_plane_bending():
+    """A deep in-plane cantilever (L = 1, h = 0.2) on 4 x 1 elements against Timoshenko's
+    beam: plain bilinear membrane 0.54 of it (parasitic shear), with QM6 modes >= 0.85;
+    both converge to it on 40 x 8."""
+    L, h, t, P = 1.0, 0.2, 0.01, 1000.0
+    beam = P * L**3 / (3 * E * t * h**3 / 12) + P * L / (5 / 6 * E / (2 * (1 + NU)) * t * h)
+    ratios = {}
+    for nx, ny in ((4, 1), (40, 8)):
+        nodes, quads = grid(L, h, nx, ny)
+        fixed = _clamped_at_x0(nodes)
+        fixed[:, 2:5] = True  # plane stress
+        loads = np.zeros((len(nodes), 6))
+        tip = np.flatnonzero(np.abs(nodes[:, 0] - L) < 1e-9)
+        loads[tip, 1] = P / len(tip)
+        for inc in (False, True):
+            m = ShellModel(nodes, quads, E, NU, t, RHO, FY, fixed, loads, self_weight=False, incompatible=inc)
+            ratios[(nx, inc)] = solve(m).displacements[tip, 1].mean() / beam
+    assert ratios[(4, False)] < 0.6 < 0.85 <= ratios[(4, True)] <= 1.0
+    assert ratios[(40, False)] == pytest.approx(1.0, abs=0.02)
+    assert ratios[(40, True)] == pytest.approx(1.0, abs=0.02)
 
 
 def test_model_without_supports_is_refused():

@@ -128,8 +128,12 @@ def _split_face(corners: np.ndarray) -> list[np.ndarray]:
 
 def build_shell(vertices: np.ndarray, faces: Sequence[Sequence[int]], face_piece: Sequence[int],
                 piece_metal: Sequence[str], piece_thickness: Sequence[float], anchors: Sequence[int],
-                refine: int = 2, joint: BoltJoint = BoltJoint()):
+                refine: int = 2, joint: BoltJoint = BoltJoint(), incompatible: bool = False):
     """The FE model of a form-found shell (without loads).
+
+    ``incompatible``: MITC4 with the QM6 membrane modes (:func:`twin.design.fe.mitc4.stiffness`;
+    the canopy's line deflection +8 % at refine 1, closer to the converged value); off:
+    plain MITC4, the element checked against OpenSees ShellMITC4.
 
     Returns:
         model: :class:`ShellModel` (self-weight on, no other loads yet);
@@ -215,7 +219,7 @@ def build_shell(vertices: np.ndarray, faces: Sequence[Sequence[int]], face_piece
         raise EvaluationError("structure: no support vertices (anchors) in the mesh; the scene needs supports")
     springs, kvals = _joint_springs(nodes, quads, pairs, node_piece, elem_piece, piece_metal, piece_thickness, mats, joint)
     model = ShellModel(nodes, quads, E, nu, t, rho, fy, fixed, springs=springs, spring_stiffness=kvals,
-                       element_group=elem_face)
+                       element_group=elem_face, incompatible=incompatible)
     return model, vertex_node, elem_face
 
 
@@ -326,7 +330,7 @@ def _free_boundary_vertices(faces, anchors) -> np.ndarray:
 
 
 def analyse(vertices, faces, face_piece, piece_metal, piece_thickness, anchors, loads, refine: int = 2,
-            joint: BoltJoint = BoltJoint(), panels: bool = False) -> dict:
+            joint: BoltJoint = BoltJoint(), panels: bool = False, incompatible: bool = False) -> dict:
     """Deflections, mass, utilisation and reactions of a form-found shell under the scene's loads.
 
     Args:
@@ -345,7 +349,7 @@ def analyse(vertices, faces, face_piece, piece_metal, piece_thickness, anchors, 
         ``reactions_N`` (per anchor vertex, governing case), ``fe`` mesh sizes.
     """
     model, vertex_node, elem_face = build_shell(vertices, faces, face_piece, piece_metal, piece_thickness,
-                                                anchors, refine, joint)
+                                                anchors, refine, joint, incompatible)
     m = len(model.quads)
     cases = {"self_weight": dict()}
     if loads.snow:

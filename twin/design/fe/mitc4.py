@@ -153,12 +153,20 @@ def _transform(R: np.ndarray) -> np.ndarray:
     return T
 
 
-def stiffness(xyz: np.ndarray, E: np.ndarray, nu: np.ndarray, t: np.ndarray) -> np.ndarray:
+def stiffness(xyz: np.ndarray, E: np.ndarray, nu: np.ndarray, t: np.ndarray, incompatible: bool = False) -> np.ndarray:
     """Global-frame element stiffness matrices.
 
     Args:
         xyz: (m, 4, 3) node coordinates (m), counter-clockwise seen from +g3.
         E, nu, t: (m,) Young's modulus (Pa), Poisson's ratio, thickness (m).
+        incompatible: enrich the membrane with the incompatible bubble modes 1 − ξ²,
+            1 − η² (QM6: R. L. Taylor, P. J. Beresford, E. L. Wilson, "A non-conforming
+            element for stress analysis", IJNME 10 (1976) 1211–1219; derivatives through
+            the centre Jacobian, so the patch test passes), condensed per element.  The
+            bilinear membrane locks in in-plane bending (parasitic shear): a flank of a
+            corrugation spanning as a deep beam with two elements across is several times
+            too stiff; with the modes a rectangle bends exactly.  Off: plain MITC4, as
+            OpenSees' ShellMITC4.
     Returns:
         (m, 24, 24) stiffness matrices (N/m, N, N·m) for DOFs ordered node-major
         (u, v, w, θx, θy, θz) in the global frame.
@@ -166,13 +174,36 @@ def stiffness(xyz: np.ndarray, E: np.ndarray, nu: np.ndarray, t: np.ndarray) -> 
     R, xl = element_frames(xyz)
     Dm, Db, Ds, ktt = _constitutive(np.asarray(E, float), np.asarray(nu, float), np.asarray(t, float))
     tying = [_covariant_shear_rows(xl, *p) for p in ((0.0, -1.0), (0.0, 1.0), (-1.0, 0.0), (1.0, 0.0))]
-    K = np.zeros((xyz.shape[0], 24, 24))
+    m = xyz.shape[0]
+    K = np.zeros((m, 24, 24))
+    if incompatible:
+        _, dn0 = _shape(0.0, 0.0)
+        J0 = _jacobians(xl, dn0)
+        det0 = J0[:, 0, 0] * J0[:, 1, 1] - J0[:, 0, 1] * J0[:, 1, 0]
+        J0inv = np.linalg.inv(J0)
+        Kua = np.zeros((m, 24, 4))
+        Kaa = np.zeros((m, 4, 4))
     for xi, eta in GAUSS:
         Bm, Bd, Bb, detJ, Jinv = _b_matrices(xl, xi, eta)
         Bs = _shear_b(xl, xi, eta, Jinv, tying)
         w = detJ[:, None, None]
         K += w * (_bt(Bm) @ (Dm @ Bm) + _bt(Bb) @ (Db @ Bb) + _bt(Bs) @ (Ds @ Bs))
         K += (w[:, :, 0] * ktt[:, None])[:, :, None] * (Bd[:, :, None] * Bd[:, None, :])
+        if incompatible:
+            # modes (a_u1, a_u2, a_v1, a_v2): ∂(1−ξ²)/∂ξ = −2ξ, ∂(1−η²)/∂η = −2η; Cartesian
+            # derivatives J0⁻¹·(natural) scaled by det J0 / det J (Taylor's QM6)
+            nat = np.array([[-2.0 * xi, 0.0], [0.0, -2.0 * eta]])  # rows: ∂/∂ξ, ∂/∂η; cols: mode
+            d = np.einsum("mia,ak->mik", J0inv, nat) * (det0 / detJ)[:, None, None]  # (m, 2, 2): ∂/∂x, ∂/∂y
+            Bi = np.zeros((m, 3, 4))
+            Bi[:, 0, 0:2] = d[:, 0]
+            Bi[:, 1, 2:4] = d[:, 1]
+            Bi[:, 2, 0:2] = d[:, 1]
+            Bi[:, 2, 2:4] = d[:, 0]
+            DBi = Dm @ Bi
+            Kua += w * (_bt(Bm) @ DBi)
+            Kaa += w * (_bt(Bi) @ DBi)
+    if incompatible:
+        K -= Kua @ np.linalg.solve(Kaa, _bt(Kua))
     T = _transform(R)
     return _bt(T) @ K @ T
 

@@ -40,6 +40,8 @@ class ShellModel:
         springs: (k, 2) node pairs joined by 6-DOF springs (bolted joints), with
             ``spring_stiffness`` (k, 6): translational (N/m) and rotational (N·m/rad).
         element_group: (m,) int label per element (e.g. the face/piece it belongs to).
+        incompatible: membrane enriched with incompatible modes (QM6, see
+            :func:`twin.design.fe.mitc4.stiffness`); False: plain MITC4 = OpenSees ShellMITC4.
     """
 
     nodes: np.ndarray
@@ -57,6 +59,7 @@ class ShellModel:
     springs: np.ndarray | None = None
     spring_stiffness: np.ndarray | None = None
     element_group: np.ndarray | None = None
+    incompatible: bool = False
 
     def __post_init__(self):
         self.nodes = np.asarray(self.nodes, float)
@@ -110,7 +113,7 @@ class ShellModel:
 
     def stiffness_matrix(self) -> sp.csc_matrix:
         """Assembled global stiffness (n_dof, n_dof), sparse CSC."""
-        ke = mitc4.stiffness(self.nodes[self.quads], self.E, self.nu, self.t)
+        ke = mitc4.stiffness(self.nodes[self.quads], self.E, self.nu, self.t, incompatible=self.incompatible)
         dofs = self.element_dofs()
         rows = np.repeat(dofs, 24, axis=1).reshape(-1)
         cols = np.tile(dofs, (1, 24)).reshape(-1)
