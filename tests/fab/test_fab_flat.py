@@ -82,3 +82,35 @@ def test_two_folds_move_their_sides():
     # a shallow corrugation fold (6 deg on the die the robot chooses) changes the pattern by microns
     q = plan_piece("W3", "aluminium", 0.0005, RECT, [(((0.15, 0.0), (0.15, 0.12)), "valley", math.radians(6))])
     assert 0 < -q.folds[0].flat_correction_m < 1e-5
+
+
+@pytest.mark.parametrize("delta", [3.3e-8, 2e-7, 1e-6, 1e-4])
+def test_tiny_correction_keeps_a_corner_on_the_fold_line(delta):
+    """Canopy piece C183 (demo selection): a flap fold of 2.3 deg ends at an outline corner with
+    the outline going on to both sides; its correction of ~3e-8 m used to drop that corner (the
+    two points the strip leaves there, 2h apart, each looked like a point on a straight edge), and
+    a drill hole 7.7 mm from the true edge was then "closer than 6.1 mm" to the cut."""
+    import dataclasses
+
+    from shapely.geometry import Point, Polygon
+
+    from twin.fab.folds import plan_fold
+    from twin.fab.piece import flat_pattern
+    from twin.stock.materials import get_material
+
+    cut = [(0.37435, 0.07545), (0.35376, 0.08056), (0.20188, 0.10659), (0.01431, 0.13249), (0.00983, 0.11176),
+           (0.03892, 0.06665), (0.05965, 0.06217), (0.22021, 0.05567), (0.38017, 0.03674), (0.38527, 0.05733)]
+    line = ((0.05965, 0.06217), (0.01431, 0.13249))
+    f = dataclasses.replace(plan_fold(get_material("aluminium"), 0.0005, math.radians(2.3), line,
+                                      "mountain"), flat_correction_m=-delta)
+    hole = (0.02962238, 0.12258417)
+    c2, _, (h2,) = flat_pattern(cut, [f], [hole])
+    a0, a1 = Polygon(cut).area, Polygon(c2).area
+    assert Polygon(c2).is_valid and len(c2) == len(cut)
+    if delta < 1e-7:  # below a tenth of a micrometre the correction is not applied
+        assert a0 == a1
+    else:  # about a strip of width delta along the fold (84 mm): the corner did not go
+        assert 0.5 * delta * math.dist(*line) < a0 - a1 < 2 * delta * math.dist(*line)
+    assert any(math.dist(q, (0.01431, 0.13249)) < 2 * delta + 1e-9 for q in c2)  # the corner is still there
+    d0 = Polygon(cut).exterior.distance(Point(hole))
+    assert Polygon(c2).exterior.distance(Point(h2)) == pytest.approx(d0, abs=delta + 1e-9)

@@ -272,12 +272,15 @@ def test_pattern_that_does_not_develop_its_3d_faces_is_refused(ff):
 
     from twin.fab.plan import check_pattern_develops
 
-    check_pattern_develops(ff)  # the fixture develops (within 1 mm)
+    check_pattern_develops(ff)  # the fixture develops (within 5 mm; its joints pair within 1 mm)
     p = ff.pieces[0]
     f2 = [list(v) for v in p.faces_2d[0]]
-    f2[1] = [f2[1][0] + 0.003, f2[1][1]]  # one corner of the flat pattern 3 mm off
+    f2[1] = [f2[1][0] + 0.008, f2[1][1]]  # one corner of the flat pattern 8 mm off
+    check_pattern_develops(dataclasses.replace(ff, pieces=(dataclasses.replace(
+        p, faces_2d=(tuple(map(tuple, f2)),) + p.faces_2d[1:]),) + ff.pieces[1:]), tol=0.01)  # within 10 mm
     bad = dataclasses.replace(ff, pieces=(dataclasses.replace(p, faces_2d=(tuple(map(tuple, f2)),) + p.faces_2d[1:]),)
                               + ff.pieces[1:])
     with pytest.raises(FabricationError, match=rf"piece {p.piece_id}: face 1, edge [12] is .* mm in the flat pattern "
-                                               r"but .* mm in the form-found 3D shape \(2 edges of 1 pieces"):
+                                               r"but .* mm in the form-found 3D shape \(2 edges of 1 pieces "
+                                               r"differ by more than 5 mm"):
         check_pattern_develops(bad)

@@ -174,6 +174,11 @@ def grip_pose(cut: Sequence[Pt], fold_lines: Iterable[tuple[Pt, Pt]] = (), holes
     return (float(p.x), float(p.y), yaw)
 
 
+#: Bend-allowance corrections below this (m) are not applied: a tenth of a micrometre, far under
+#: the shear-cut tolerance (a 2 deg fold in 0.5 mm sheet corrects by ~0.02 um).
+_MIN_CORRECTION = 1e-7
+
+
 def _shift_side(poly: list[Pt], p0: Pt, n: Pt, h: float) -> list[Pt]:
     """Remove the strip ``|s| < h`` (``s = n . (x - p0)``) from the polygon and close it up:
     points with ``s >= h`` move by ``-h n``, points with ``s <= -h`` by ``+h n``; outline
@@ -199,11 +204,16 @@ def _shift_side(poly: list[Pt], p0: Pt, n: Pt, h: float) -> list[Pt]:
                 cuts.append((lam, (a[0] + lam * (b[0] - a[0]), a[1] + lam * (b[1] - a[1])), 1.0 if lev > 0 else -1.0))
         for _, c, sgn in sorted(cuts):
             out.append(mv(c, sgn))
+    # merge points the strip left (nearly) on top of each other: a vertex on the fold line (the
+    # fold's end) becomes two points 2h apart, and for a sub-micrometre h the straight-edge test
+    # below would take each of the pair for a point on the line through the other and drop both
+    # (the corner vanished: canopy piece C183, a hole then "too close to the cut edge")
+    merge = max(1e-9, 4.0 * h)
     clean: list[Pt] = []
     for q in out:
-        if not clean or math.dist(clean[-1], q) > 1e-9:
+        if not clean or math.dist(clean[-1], q) > merge:
             clean.append(q)
-    if len(clean) > 1 and math.dist(clean[0], clean[-1]) <= 1e-9:
+    if len(clean) > 1 and math.dist(clean[0], clean[-1]) <= merge:
         clean.pop()
     # drop vertices the closing-up left on a straight edge (an edge square to the fold)
     keep = []
@@ -245,7 +255,7 @@ def flat_pattern(cut: Sequence[Pt], folds: Sequence[FoldSpec], points: Sequence[
     for k in range(len(fs)):
         f = fs[k]
         delta = -(f.flat_correction_m or 0.0)
-        if delta <= 1e-12:
+        if delta <= _MIN_CORRECTION:
             continue
         (x0, y0), (x1, y1) = f.line
         L = math.hypot(x1 - x0, y1 - y0)

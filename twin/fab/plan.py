@@ -52,11 +52,16 @@ from twin.records.fab import FabPlan, RobotSpec, Tooling
 if TYPE_CHECKING:  # the design stage's record; imported where it is used
     from twin.records.formfind import FormFound, FormFoundPiece
 
-__all__ = ["HOLE_PAIR_TOLERANCE", "PieceSource", "Bolt", "FlapFold", "joint_holes", "joint_geometry",
-           "check_pattern_develops", "build_plan", "assembly_record"]
+__all__ = ["HOLE_PAIR_TOLERANCE", "DEVELOP_TOLERANCE", "PieceSource", "Bolt", "FlapFold", "joint_holes",
+           "joint_geometry", "check_pattern_develops", "build_plan", "assembly_record"]
 
 #: Drill holes of a joint must meet within this distance after folding (m).
 HOLE_PAIR_TOLERANCE = 0.001
+#: A face's flat pattern and its 3D face may differ by this much per edge (m) before the
+#: solution is refused as not converged (:func:`check_pattern_develops`); within it, the joints'
+#: holes are still checked to :data:`HOLE_PAIR_TOLERANCE`.  5 mm: five times the shear-cut
+#: tolerance the plan accounts for — a free edge that far off is a shape error, not a cut error.
+DEVELOP_TOLERANCE = 0.005
 
 _VTOL = 1e-6
 #: Holes stay this much further from the ends of the stretch where they keep their edge
@@ -304,10 +309,13 @@ def joint_geometry(ff: FormFound, d0: float | None = None,
                 xq = rq @ np.r_[hq, 0.0] + cq
                 err = float(np.linalg.norm(xp - xq))
                 if err > HOLE_PAIR_TOLERANCE:
+                    off = max(_edge_mismatch(p, fi), _edge_mismatch(q, qf))
                     raise FabricationError(
                         f"pieces {p.piece_id} and {q.piece_id}: drill holes of their joint miss each other by "
                         f"{err * 1e3:.2f} mm after folding (at most {HOLE_PAIR_TOLERANCE * 1e3:g} mm); "
                         f"the form-found patterns do not match along the joint"
+                        + (f" (their faces' flat patterns differ from the 3D faces by up to {off * 1e3:.1f} mm "
+                           f"per edge: the form-finding has not converged there)" if off > HOLE_PAIR_TOLERANCE else "")
                     )
                 bolts.append(Bolt(pc, qc, (float(hp[0]), float(hp[1])), (float(hq[0]), float(hq[1])),
                                   tuple(float(v) for v in 0.5 * (xp + xq)), err, dj, bname))
@@ -322,14 +330,22 @@ def joint_geometry(ff: FormFound, d0: float | None = None,
     return bolts, flap_folds
 
 
-def check_pattern_develops(ff: FormFound, tol: float = HOLE_PAIR_TOLERANCE) -> None:
+def _edge_mismatch(p: FormFoundPiece, fi: int) -> float:
+    """Largest |flat - 3D| edge length of face ``fi`` of ``p`` (m)."""
+    f2, f3 = p.faces_2d[fi], p.faces_3d[fi]
+    n = len(f2)
+    return max((abs(math.dist(f2[k], f2[(k + 1) % n]) - math.dist(f3[k], f3[(k + 1) % n])) for k in range(n)),
+               default=0.0)
+
+
+def check_pattern_develops(ff: FormFound, tol: float = DEVELOP_TOLERANCE) -> None:
     """Refuse a form-found solution whose flat patterns do not develop its 3D faces.
 
     Each face's 2D pattern (what is cut) must be congruent with its 3D face (what is assembled):
-    edge for edge the same length within ``tol`` (m; the hole-pairing tolerance, since a joint's
-    holes inherit the error).  A form-finding that stopped short of convergence leaves them
-    apart; nothing cut from such a pattern fits, so :class:`FabricationError` names the worst
-    piece, face and edge with both lengths and how many edges are off."""
+    edge for edge the same length within ``tol`` (m, :data:`DEVELOP_TOLERANCE`).  A form-finding
+    that stopped short of convergence leaves them apart; nothing cut from such a pattern fits,
+    so :class:`FabricationError` names the worst piece, face and edge with both lengths and how
+    many edges are off.  (Joints are held to the tighter hole-pairing tolerance separately.)"""
     bad = []
     for p in ff.pieces:
         for fi, (f2, f3) in enumerate(zip(p.faces_2d, p.faces_3d)):
