@@ -169,3 +169,90 @@ def test_mechanism_is_reported_not_returned():
     fixed[0, :3] = True  # one pinned corner: the plate can still spin about it
     with pytest.raises(EvaluationError, match="mechanism"):
         solve(ShellModel(nodes, quads, E, NU, T, RHO, FY, fixed))
+
+
+# --- discrete Kirchhoff bending (DKQ), the element the structural evaluation uses --------------
+
+
+def test_dkq_bends_a_clamped_panel_two_elements_wide_exactly_where_mitc4_is_rigid():
+    from twin.design.fe.panel import strip_bending
+
+    b, t, q = 0.3, 0.0006, 500.0
+    exact = strip_bending(q, b, t, E, NU, "clamped", "movable")["w_m"]
+    out = {}
+    for bending in ("mitc4", "dkq"):
+        nodes, quads = grid(1.2, b, 8, 2)
+        fixed = np.zeros((len(nodes), 6), bool)
+        fixed[(nodes[:, 1] < 1e-9) | (nodes[:, 1] > b - 1e-9)] = True
+        m = ShellModel(nodes, quads, E, NU, t, RHO, FY, fixed, self_weight=False,
+                       area_load_z=np.full(len(quads), q), bending=bending)
+        mid = np.argmin(np.linalg.norm(nodes - [0.6, b / 2, 0], axis=1))
+        out[bending] = -solve(m).displacements[mid, 2] / exact
+    assert out["mitc4"] < 0.01  # only transverse shear left: locked
+    assert out["dkq"] == pytest.approx(1.0, abs=0.002)
+
+
+def test_dkq_matches_opensees_shelldkgq_on_a_distorted_plate():
+    pytest.importorskip("openseespy")
+    from twin.design.fe.opensees import solve_opensees
+
+    nodes, quads = grid(1.0, 0.8, 6, 5)
+    rng = np.random.default_rng(0)
+    inner = (nodes[:, 0] > 1e-9) & (nodes[:, 0] < 1 - 1e-9) & (nodes[:, 1] > 1e-9) & (nodes[:, 1] < 0.8 - 1e-9)
+    nodes[inner, :2] += rng.uniform(-0.04, 0.04, (inner.sum(), 2))
+    fixed = np.zeros((len(nodes), 6), bool)
+    fixed[nodes[:, 0] < 1e-9] = True
+    fixed[nodes[:, 1] < 1e-9, 2] = True
+    m = ShellModel(nodes, quads, E, NU, T, RHO, FY, fixed, self_weight=False,
+                   area_load_z=np.full(len(quads), 500.0), bending="dkq")
+    ours = solve(m).displacements[:, 2]
+    ref = solve_opensees(m, element="ShellDKGQ")[:, 2]
+    assert np.abs(ours - ref).max() < 1e-9 * np.abs(ref).max()
+
+
+def test_dkq_cantilever_plate_and_folded_channel_against_beam_theory():
+    L, b, P = 1.0, 0.1, 10.0
+    nodes, quads = grid(L, b, 20, 2)
+    loads, tip = _tip_load(nodes, L, P)
+    sol = solve(ShellModel(nodes, quads, E, NU, T, RHO, FY, _clamped_at_x0(nodes), loads, self_weight=False,
+                           bending="dkq"))
+    assert sol.displacements[tip, 2].mean() == pytest.approx(-P * L**3 / (3 * E * b * T**3 / 12), rel=0.02)
+    sec = np.array([[0.0, 0.05], [0.0, 0.0], [0.06, 0.0], [0.06, 0.05]])
+    nodes, quads = extrude_section(sec, L, 40, 4)
+    loads, tip = _tip_load(nodes, L, P)
+    sol = solve(ShellModel(nodes, quads, E, NU, T, RHO, FY, _clamped_at_x0(nodes), loads, self_weight=False,
+                           bending="dkq", incompatible=True))
+    assert sol.displacements[tip, 2].mean() == pytest.approx(-P * L**3 / (3 * E * _section_inertia(sec, T)), rel=0.03)
+
+
+@pytest.mark.parametrize("incompatible", [False, True])
+def test_dkq_rigid_body_motions_cost_no_energy_on_a_folded_patch(incompatible):
+    sec = np.array([[0.0, 0.0], [0.05, 0.04], [0.1, 0.0]])
+    nodes, quads = extrude_section(sec, 0.2, 2, 2)
+    nodes = nodes @ np.array([[0.8, 0.6, 0.0], [-0.6, 0.8, 0.0], [0.0, 0.0, 1.0]])
+    K = ShellModel(nodes, quads, E, NU, T, RHO, FY, np.ones((len(nodes), 6), bool), bending="dkq",
+                   incompatible=incompatible).stiffness_matrix().toarray()
+    w, c = np.array([0.3, -0.2, 0.5]), np.array([0.01, 0.02, 0.1])
+    u = np.zeros((len(nodes), 6))
+    u[:, :3] = c + np.cross(w, nodes)
+    u[:, 3:] = w
+    assert np.abs(K @ u.reshape(-1)).max() < 1e-6 * np.abs(K).max() * np.abs(u).max()
+
+
+def test_dkq_constant_curvature_patch_test():
+    # a uniform edge moment on a distorted patch clamped on the other side (ν = 0, so the
+    # clamp is compatible with cylindrical bending): constant curvature, M everywhere
+    nodes, quads = grid(1.0, 1.0, 2, 2)
+    nodes[4, :2] += [0.13, -0.08]
+    Mx = 5.0  # N·m/m
+    fixed = np.zeros((len(nodes), 6), bool)
+    fixed[nodes[:, 0] < 1e-9, :] = True
+    loads = np.zeros((len(nodes), 6))
+    right = np.flatnonzero(nodes[:, 0] > 1 - 1e-9)
+    loads[right, 4] = -Mx * np.array([0.25, 0.5, 0.25])[np.argsort(np.argsort(nodes[right, 1]))]
+    sol = solve(ShellModel(nodes, quads, E, 0.0, T, RHO, FY, fixed, loads, self_weight=False, bending="dkq"))
+    D = E * T**3 / 12
+    np.testing.assert_allclose(np.abs(sol.displacements[:, 2]), Mx * nodes[:, 0] ** 2 / (2 * D), rtol=1e-6, atol=1e-12)
+    M = sol.extra["M"]  # element frames: the distorted elements' axes are turned; compare the principal moment
+    principal = np.abs(0.5 * (M[:, 0] + M[:, 1])) + np.hypot(0.5 * (M[:, 0] - M[:, 1]), M[:, 2])
+    np.testing.assert_allclose(principal, Mx, rtol=1e-6)

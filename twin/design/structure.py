@@ -4,6 +4,15 @@ Input is the relaxed 3D mesh as form-finding returns it (vertices, polygon faces
 piece each face belongs to; neighbouring pieces share the vertices of their joint edges)
 with per-piece metal and thickness, the support vertices and the scene's loads.
 
+Element: flat shell quads with discrete-Kirchhoff (DKQ) bending and a bilinear membrane
+enriched with QM6 incompatible modes (:mod:`twin.design.fe.mitc4`, :mod:`twin.design.fe.dkq`).
+The faces are thin sheet panels between folds, 2 elements across at refine 1: MITC4's
+Reissner–Mindlin bending is rigid on a clamped panel that coarse (its only mode is
+transverse shear), DKQ is exact there; the canopy's deflection at refine 1 is within
+~5 % of refine 3 with DKQ (MITC4: 0.55 of the converged value).  DKQ's bending equals
+OpenSees' ShellDKGQ (tests); plain MITC4 (``bending="mitc4", incompatible=False``)
+equals OpenSees' ShellMITC4.
+
 Meshing: every face polygon is split into quads at its centroid and edge mid-points
 (k quads for a k-gon), each refined ``refine × refine``; shared fold edges inside a piece
 are merged (the fold is continuous sheet).  Each piece gets its own nodes, so the
@@ -128,12 +137,13 @@ def _split_face(corners: np.ndarray) -> list[np.ndarray]:
 
 def build_shell(vertices: np.ndarray, faces: Sequence[Sequence[int]], face_piece: Sequence[int],
                 piece_metal: Sequence[str], piece_thickness: Sequence[float], anchors: Sequence[int],
-                refine: int = 2, joint: BoltJoint = BoltJoint(), incompatible: bool = False):
+                refine: int = 2, joint: BoltJoint = BoltJoint(), incompatible: bool = True,
+                bending: str = "dkq"):
     """The FE model of a form-found shell (without loads).
 
-    ``incompatible``: MITC4 with the QM6 membrane modes (:func:`twin.design.fe.mitc4.stiffness`;
-    the canopy's line deflection +8 % at refine 1, closer to the converged value); off:
-    plain MITC4, the element checked against OpenSees ShellMITC4.
+    The element (see the module docstring): ``bending="dkq"`` (discrete Kirchhoff, thin
+    sheet) with ``incompatible=True`` (QM6 membrane modes); ``bending="mitc4",
+    incompatible=False`` is plain MITC4, OpenSees' ShellMITC4.
 
     Returns:
         model: :class:`ShellModel` (self-weight on, no other loads yet);
@@ -219,7 +229,7 @@ def build_shell(vertices: np.ndarray, faces: Sequence[Sequence[int]], face_piece
         raise EvaluationError("structure: no support vertices (anchors) in the mesh; the scene needs supports")
     springs, kvals = _joint_springs(nodes, quads, pairs, node_piece, elem_piece, piece_metal, piece_thickness, mats, joint)
     model = ShellModel(nodes, quads, E, nu, t, rho, fy, fixed, springs=springs, spring_stiffness=kvals,
-                       element_group=elem_face, incompatible=incompatible)
+                       element_group=elem_face, incompatible=incompatible, bending=bending)
     return model, vertex_node, elem_face
 
 
@@ -330,13 +340,15 @@ def _free_boundary_vertices(faces, anchors) -> np.ndarray:
 
 
 def analyse(vertices, faces, face_piece, piece_metal, piece_thickness, anchors, loads, refine: int = 2,
-            joint: BoltJoint = BoltJoint(), panels: bool = False, incompatible: bool = False) -> dict:
+            joint: BoltJoint = BoltJoint(), panels: bool = False, incompatible: bool = True,
+            bending: str = "dkq") -> dict:
     """Deflections, mass, utilisation and reactions of a form-found shell under the scene's loads.
 
     Args:
         vertices (n, 3), faces, face_piece (F,), piece_metal/piece_thickness (P,), anchors:
             the form-found mesh (m) and its supports.
         loads: :class:`twin.records.design.Loads`.
+        incompatible, bending: the element (:func:`build_shell`).
         panels: add ``panels``, the local check of every flat panel (flank between folds)
             as a large-deflection plate strip (:func:`twin.design.fe.panel.panel_check`).
     Returns:
@@ -349,7 +361,7 @@ def analyse(vertices, faces, face_piece, piece_metal, piece_thickness, anchors, 
         ``reactions_N`` (per anchor vertex, governing case), ``fe`` mesh sizes.
     """
     model, vertex_node, elem_face = build_shell(vertices, faces, face_piece, piece_metal, piece_thickness,
-                                                anchors, refine, joint, incompatible)
+                                                anchors, refine, joint, incompatible, bending)
     m = len(model.quads)
     cases = {"self_weight": dict()}
     if loads.snow:

@@ -153,7 +153,8 @@ def _transform(R: np.ndarray) -> np.ndarray:
     return T
 
 
-def stiffness(xyz: np.ndarray, E: np.ndarray, nu: np.ndarray, t: np.ndarray, incompatible: bool = False) -> np.ndarray:
+def stiffness(xyz: np.ndarray, E: np.ndarray, nu: np.ndarray, t: np.ndarray, incompatible: bool = False,
+              bending: str = "mitc4") -> np.ndarray:
     """Global-frame element stiffness matrices.
 
     Args:
@@ -167,13 +168,23 @@ def stiffness(xyz: np.ndarray, E: np.ndarray, nu: np.ndarray, t: np.ndarray, inc
             corrugation spanning as a deep beam with two elements across is several times
             too stiff; with the modes a rectangle bends exactly.  Off: plain MITC4, as
             OpenSees' ShellMITC4.
+        bending: ``"mitc4"`` (Reissner–Mindlin with MITC4 shear) or ``"dkq"`` (discrete
+            Kirchhoff, :mod:`twin.design.fe.dkq`: thin plates, no transverse shear; the
+            bending of OpenSees' ShellDKGQ).
     Returns:
         (m, 24, 24) stiffness matrices (N/m, N, N·m) for DOFs ordered node-major
         (u, v, w, θx, θy, θz) in the global frame.
     """
     R, xl = element_frames(xyz)
     Dm, Db, Ds, ktt = _constitutive(np.asarray(E, float), np.asarray(nu, float), np.asarray(t, float))
-    tying = [_covariant_shear_rows(xl, *p) for p in ((0.0, -1.0), (0.0, 1.0), (-1.0, 0.0), (1.0, 0.0))]
+    dkq_T = None
+    if bending == "dkq":
+        from twin.design.fe import dkq
+
+        dkq_T = dkq._beta_nodes(xl)
+    elif bending != "mitc4":
+        raise ValueError(f"bending must be 'mitc4' or 'dkq', got {bending!r}")
+    tying = [_covariant_shear_rows(xl, *p) for p in ((0.0, -1.0), (0.0, 1.0), (-1.0, 0.0), (1.0, 0.0))] if dkq_T is None else None
     m = xyz.shape[0]
     K = np.zeros((m, 24, 24))
     if incompatible:
@@ -185,9 +196,13 @@ def stiffness(xyz: np.ndarray, E: np.ndarray, nu: np.ndarray, t: np.ndarray, inc
         Kaa = np.zeros((m, 4, 4))
     for xi, eta in GAUSS:
         Bm, Bd, Bb, detJ, Jinv = _b_matrices(xl, xi, eta)
-        Bs = _shear_b(xl, xi, eta, Jinv, tying)
         w = detJ[:, None, None]
-        K += w * (_bt(Bm) @ (Dm @ Bm) + _bt(Bb) @ (Db @ Bb) + _bt(Bs) @ (Ds @ Bs))
+        if dkq_T is None:
+            Bs = _shear_b(xl, xi, eta, Jinv, tying)
+            K += w * (_bt(Bm) @ (Dm @ Bm) + _bt(Bb) @ (Db @ Bb) + _bt(Bs) @ (Ds @ Bs))
+        else:
+            Bb = dkq.bending_b(xl, Jinv, xi, eta, dkq_T)
+            K += w * (_bt(Bm) @ (Dm @ Bm) + _bt(Bb) @ (Db @ Bb))
         K += (w[:, :, 0] * ktt[:, None])[:, :, None] * (Bd[:, :, None] * Bd[:, None, :])
         if incompatible:
             # modes (a_u1, a_u2, a_v1, a_v2): ∂(1−ξ²)/∂ξ = −2ξ, ∂(1−η²)/∂η = −2η; Cartesian
@@ -229,7 +244,7 @@ def shape_area_weights(xyz: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndar
     return weights, weights.sum(axis=1), R[:, 2]
 
 
-def centre_stresses(xyz: np.ndarray, u_elem: np.ndarray, E, nu, t) -> dict[str, np.ndarray]:
+def centre_stresses(xyz: np.ndarray, u_elem: np.ndarray, E, nu, t, bending: str = "mitc4") -> dict[str, np.ndarray]:
     """Stress resultants and surface von Mises stress at element centres.
 
     Args:
@@ -242,7 +257,11 @@ def centre_stresses(xyz: np.ndarray, u_elem: np.ndarray, E, nu, t) -> dict[str, 
     t = np.asarray(t, float)
     Dm, Db, _, _ = _constitutive(np.asarray(E, float), np.asarray(nu, float), t)
     ul = np.einsum("mij,mj->mi", _transform(R), u_elem)
-    Bm, _, Bb, _, _ = _b_matrices(xl, 0.0, 0.0)
+    Bm, _, Bb, _, Jinv0 = _b_matrices(xl, 0.0, 0.0)
+    if bending == "dkq":
+        from twin.design.fe import dkq
+
+        Bb = dkq.bending_b(xl, Jinv0, 0.0, 0.0)
     N = np.einsum("mab,mbj,mj->ma", Dm, Bm, ul)
     M = np.einsum("mab,mbj,mj->ma", Db, Bb, ul)
     vm = np.zeros(xyz.shape[0])

@@ -42,6 +42,7 @@ class ShellModel:
         element_group: (m,) int label per element (e.g. the face/piece it belongs to).
         incompatible: membrane enriched with incompatible modes (QM6, see
             :func:`twin.design.fe.mitc4.stiffness`); False: plain MITC4 = OpenSees ShellMITC4.
+        bending: ``"mitc4"`` or ``"dkq"`` (discrete Kirchhoff, :mod:`twin.design.fe.dkq`).
     """
 
     nodes: np.ndarray
@@ -60,6 +61,7 @@ class ShellModel:
     spring_stiffness: np.ndarray | None = None
     element_group: np.ndarray | None = None
     incompatible: bool = False
+    bending: str = "mitc4"
 
     def __post_init__(self):
         self.nodes = np.asarray(self.nodes, float)
@@ -113,7 +115,8 @@ class ShellModel:
 
     def stiffness_matrix(self) -> sp.csc_matrix:
         """Assembled global stiffness (n_dof, n_dof), sparse CSC."""
-        ke = mitc4.stiffness(self.nodes[self.quads], self.E, self.nu, self.t, incompatible=self.incompatible)
+        ke = mitc4.stiffness(self.nodes[self.quads], self.E, self.nu, self.t, incompatible=self.incompatible,
+                             bending=self.bending)
         dofs = self.element_dofs()
         rows = np.repeat(dofs, 24, axis=1).reshape(-1)
         cols = np.tile(dofs, (1, 24)).reshape(-1)
@@ -230,7 +233,8 @@ def solve_cases(model: ShellModel, cases: dict[str, dict], self_weight: bool | N
             raise EvaluationError("shell solution is not finite; the model is unstable (check supports and joints)")
         f = loads[name]
         r = K @ u - f
-        st = mitc4.centre_stresses(model.nodes[model.quads], u[model.element_dofs()], model.E, model.nu, model.t)
+        st = mitc4.centre_stresses(model.nodes[model.quads], u[model.element_dofs()], model.E, model.nu, model.t,
+                                   bending=model.bending)
         vm = st["von_mises"]
         out[name] = ShellSolution(
             displacements=u.reshape(-1, DOF),
