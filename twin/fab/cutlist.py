@@ -104,11 +104,11 @@ def _piece_section(p: PiecePlan) -> str:
             f"<td>{math.degrees(f.target_angle_rad):.1f}</td><td>{math.degrees(f.compensated_angle_rad):.2f}</td>"
             f"<td>{f.stroke_m * 1e3:.2f}</td><td class='l'>{_e(f.die.name if f.die else 'by hand')}</td>"
             f"<td>{(f.inside_radius_m or 0) * 1e3:.1f}</td><td>{(f.length_m or 0) * 1e3:.0f}</td>"
-            f"<td>{f.force_N:.0f}</td><td>{verdict}</td>"
+            f"<td>{len(f.strokes) or '-'}</td><td>{f.force_N:.0f}</td><td>{verdict}</td>"
             f"<td class='l'>{math.degrees(f.springback_rad or 0):.2f} ({_e(f.springback_source)}, "
             f"{_e(os.path.basename(f.springback_table) or '-')})</td></tr>")
     folds = ("<table><tr><th>fold</th><th class='l'>direction</th><th>target deg</th><th>loaded deg</th>"
-             "<th>stroke mm</th><th class='l'>die</th><th>Ri mm</th><th>length mm</th><th>force N</th><th>by</th><th class='l'>spring-back deg (from, table)</th></tr>" + "".join(rows) + "</table>"
+             "<th>stroke mm</th><th class='l'>die</th><th>Ri mm</th><th>length mm</th><th>presses</th><th>force N per press</th><th>by</th><th class='l'>spring-back deg (from, table)</th></tr>" + "".join(rows) + "</table>"
              if rows else "<p>no folds</p>")
     corners = ", ".join(f"({x * 1e3:.1f}, {y * 1e3:.1f})" for x, y in p.cut)
     notes = "".join(f"<li>{_e(n)}</li>" for n in p.notes)
