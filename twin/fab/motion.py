@@ -286,8 +286,9 @@ def motion_plan_for_piece(piece: PiecePlan, density: float, cell: CellFrames = D
                 continue
             if not first:
                 add("ptp", "MARKER", trk, axes=HOME_AXES, nm=f"XHOME_TURN{si}",
-                    comment=f"home: the operator turns the piece {math.degrees(_wrap(su.yaw - lay.setups[si - 1].yaw)):+.0f} "
-                            f"deg, centre to ({su.xy[0]:.2f}, {su.xy[1]:.2f}) m on the table (camera locates it again)")
+                    comment=f"home: the operator turns the piece "
+                            f"{math.degrees(_wrap(su.yaw - lay.setups[si - 1].yaw)):+.0f} deg, centre to "
+                            f"({su.xy[0]:.2f}, {su.xy[1]:.2f}) m on the table (camera locates it again)")
                 event("operator", IO["lamp_out"], True, wait_in=IO["operator_ok_in"])
                 event("operator", IO["lamp_out"], False)
             k0 = len(moves)

@@ -42,8 +42,8 @@ MAX_SETUPS = 4
 #: reaches from 0.41-0.43 m out (module docstring), plus a margin.
 MIN_TCP_RADIUS_M = 0.45
 
-__all__ = ["MIN_TCP_RADIUS_M", "MAX_SETUPS", "quat_axis", "quat_mul", "tool_down", "wrist_excess", "reach_violations", "MarkSetup", "MarkingLayout",
-           "marking_layout"]
+__all__ = ["MIN_TCP_RADIUS_M", "MAX_SETUPS", "quat_axis", "quat_mul", "tool_down", "wrist_excess",
+           "reach_violations", "MarkSetup", "MarkingLayout", "marking_layout"]
 
 
 def quat_axis(axis: str, angle: float) -> tuple[float, float, float, float]:
@@ -305,8 +305,8 @@ def marking_layout(marks, outline, centre, nominal_xy, nominal_yaw, trk: Frame, 
     if len(setups) > 1:
         reason = ("no single placement on the station reaches every mark: marked in "
                   f"{len(setups)} set-ups, the operator moving / turning the piece on the table between them ("
-                  + "; ".join(f"({su.xy[0]:.2f}, {su.xy[1]:.2f}) m, {math.degrees(_wrap(su.yaw - nominal_yaw)):+.0f} deg"
-                              for su in setups) + ")")
+                  + "; ".join(f"({su.xy[0]:.2f}, {su.xy[1]:.2f}) m, "
+                              f"{math.degrees(_wrap(su.yaw - nominal_yaw)):+.0f} deg" for su in setups) + ")")
     elif setups:
         su = setups[0]
         reason = (f"laid at ({su.xy[0]:.2f}, {su.xy[1]:.2f}) m on the station, turned "
