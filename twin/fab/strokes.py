@@ -30,9 +30,12 @@ such ends cannot be pressed without pressing the sheet beyond it: its press then
 extra ``contact_m`` and :func:`blade_beyond_fold` reports it (the plan makes such a fold manual).
 
 Approximations: the force is per contact length as if each press were a full-length fold of
-that length (no extra force for dragging the unbent neighbouring stretch, which the flange's
-bending stiffness makes small for the narrow flanges; a long fold's presses meet in short
-transition zones whose angle the rehearsal in the twin checks).
+that length.  Not modelled: the force to drag the stretch not yet bent along (small for a
+narrow lap flap, which bends out of the way; for the wide faces of a corrugation fold the
+faces must twist elastically over the transition between a bent and an unbent stretch — at
+the canopy's shallow angles a small extra, but unquantified here), and the angle in the short
+transition zones where two presses meet.  The twin's rehearsal is the place to check both
+(press the plan's strokes, not the whole fold at once).
 """
 
 from __future__ import annotations
