@@ -249,3 +249,33 @@ def test_outline_with_relief_notches_compiles():
     from shapely.geometry import Polygon
 
     assert abs(model.body_mass.sum() - mat.density * Polygon(cut).area * 0.0005) < 1e-9
+
+
+def test_springback_on_wider_dies_grows_with_ri_over_t_and_keeps_the_elastic_order():
+    """On the die set (U20-U80) the calibrated hinge's spring-back ratio rises with Ri/t and
+    stays on the order of the closed-form elastic theory (Gardiner; fab's floor) where the
+    reference's Ri/t span ends: thin sheet on a wide die springs back more, as physics says."""
+    from twin.fab.bending import inside_radius
+    from twin.fab.springback import elastic_springback
+    from twin.fab.tooling import DIE_SET, thickness_range
+    from twin.sim.hinge import hinge_params
+    from twin.stock.materials import get_material
+
+    loaded = math.radians(50.0)
+    for metal in ("galvanized_steel", "stainless_steel", "aluminium", "copper"):
+        mat = get_material(metal)
+        pts = []
+        for die in DIE_SET:
+            lo, hi = thickness_range(die)
+            for t in (0.0005, 0.001, 0.0015, 0.002):
+                if not lo <= t <= hi:
+                    continue
+                ri = inside_radius(mat, t, die)
+                sb = hinge_params(mat, t, 0.1, loaded, die).springback
+                el = elastic_springback(loaded, mat, t, ri)
+                assert sb >= 0.85 * el, (metal, die.name, t, math.degrees(sb), math.degrees(el))
+                pts.append((ri / t, sb / loaded))
+        pts.sort()
+        ratios = [r for _, r in pts]
+        assert all(b >= a - 1e-9 for a, b in zip(ratios, ratios[1:])), (metal, pts)
+        assert ratios[-1] > 2 * ratios[0]  # over Ri/t 1.6 .. 32 the ratio more than doubles
