@@ -6,11 +6,14 @@ fold angles, mountain/valley, pull to target, smooth corrugation, stock limit wi
 flaps, edge matching, line ratios, usage) on one point array, solved by
 
 - :class:`ProjectiveSolver` — local-global with a prefactored sparse matrix (SuperLU),
-  L-BFGS-accelerated (default), Anderson-accelerated or plain; and
+  L-BFGS-accelerated (default, from a metric softer on the hard goals), Anderson-accelerated
+  or plain; and
 - :class:`DynamicRelaxationSolver` — plain explicit kinetic-damping dynamic relaxation on
   the same goals (the reference);
 
-:func:`form_find` runs either and reports residuals; :func:`to_record` makes the
+The projections run compiled (numba, :mod:`.kernels`) with the numpy versions in
+:mod:`.goals`/:mod:`.goals2d` as the reference and fallback (``TWIN_FORMFIND_JIT=0``).
+:func:`form_find` runs either solver and reports residuals; :func:`to_record` makes the
 :class:`twin.records.formfind.FormFound` record; :mod:`.bridge` builds the model from a
 :class:`twin.records.design.MeshGraph` and a target surface.
 """
