@@ -184,3 +184,24 @@ def test_bad_models_are_refused():
         build(m)
     with pytest.raises(FormFindingError, match="solver"):
         form_find(_single_fold(30.0), solver="newton")
+
+
+def test_softer_start_metric_changes_the_path_not_the_answer():
+    """L-BFGS's initial Hessian (hard goals x h0_scale) only preconditions: the same minimum."""
+    from twin.design.formfind.projective import ProjectiveSolver, StopRule
+    from twin.design.formfind.system import GoalSystem
+
+    m = corrugated_strips(Sphere(3.0), n_strips=3, n_stations=4, b_range=(-0.08, 0.08), a_range=(0.3, 0.6),
+                          noise=0.003, seed=4)
+    b = build(m)
+    out = {}
+    for h in (1.0, 0.3):
+        s = GoalSystem(len(b.P0), b.groups, fixed=b.fixed)
+        r = ProjectiveSolver(s, h0_scale=h).solve(b.P0, StopRule(move_tol=2e-8, max_iter=5000))
+        assert r.converged
+        out[h] = r
+    assert abs(out[1.0].energy - out[0.3].energy) <= 1e-4 * out[1.0].energy
+    # equal energy pins positions only loosely along the flat soft modes (0.2 mm here)
+    assert np.abs(out[1.0].P[: b.n3] - out[0.3].P[: b.n3]).max() < 1e-3
+    with pytest.raises(ValueError, match="h0_scale"):
+        ProjectiveSolver(GoalSystem(len(b.P0), b.groups, fixed=b.fixed), h0_scale=0.0)
