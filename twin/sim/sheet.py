@@ -106,8 +106,26 @@ class PieceModel:
     mass: float = 0.0
 
 
+_SPLIT_CACHE: dict = {}
+
+
 def split_faces(outline: np.ndarray, lines: list[tuple[tuple[float, float], tuple[float, float]]],
                 piece: str = "?") -> list[np.ndarray]:
+    """:func:`_split_faces`, remembered for the last few outlines (a piece's folds are pressed
+    one after another on the same outline and lines: the split is the same each time)."""
+    key = (np.asarray(outline, float).round(12).tobytes(),
+           tuple((tuple(map(float, p0)), tuple(map(float, p1))) for p0, p1 in lines))
+    faces = _SPLIT_CACHE.get(key)
+    if faces is None:
+        faces = _split_faces(outline, lines, piece)
+        if len(_SPLIT_CACHE) >= 32:
+            _SPLIT_CACHE.pop(next(iter(_SPLIT_CACHE)))
+        _SPLIT_CACHE[key] = faces
+    return [f.copy() for f in faces]
+
+
+def _split_faces(outline: np.ndarray, lines: list[tuple[tuple[float, float], tuple[float, float]]],
+                 piece: str = "?") -> list[np.ndarray]:
     """Split a piece outline (n, 2) by fold lines into face polygons (each (k, 2), ccw).
 
     Each fold segment is extended by 1 mm at both ends and clipped to the outline, so a
@@ -230,20 +248,24 @@ def _convex_parts(P):
     def convex(U) -> bool:  # convex up to _HULL_TOL: the hull stands in for the union
         return U.geom_type == "Polygon" and U.convex_hull.area - U.area <= _HULL_TOL * U.convex_hull.length
 
+    fat = [_fatness(q) for q in parts]
     merged = True
     while merged and len(parts) > 1:
         merged = False
-        for i in sorted(range(len(parts)), key=lambda i: _fatness(parts[i])):
+        for i in sorted(range(len(parts)), key=lambda i: fat[i]):
             best, best_f = None, -1.0
             for j in range(len(parts)):
                 if j == i or parts[i].intersection(parts[j]).length < 1e-9:
                     continue
                 U = parts[i].union(parts[j]).simplify(1e-9)
-                if convex(U) and _fatness(U) > best_f:
-                    best, best_f = j, _fatness(U)
+                if convex(U):
+                    fu = _fatness(U)
+                    if fu > best_f:
+                        best, best_f = j, fu
             if best is not None:
                 U = parts[i].union(parts[best]).simplify(1e-9).convex_hull
-                parts = [p for k, p in enumerate(parts) if k not in (i, best)] + [U]
+                keep = [k for k in range(len(parts)) if k not in (i, best)]
+                parts, fat = [parts[k] for k in keep] + [U], [fat[k] for k in keep] + [_fatness(U)]
                 merged = True
                 break
     out = []
