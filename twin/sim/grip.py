@@ -280,8 +280,12 @@ def simulate_grip(piece_spec_fn, grip_xy, thickness: float, path: np.ndarray, va
     offset = np.array([gx, gy, z_cup]) - (path[0] + [0, 0, half_h])
     vel = np.gradient(path, dt, axis=0) if len(path) > 1 else np.zeros_like(path)
 
+    cup_home = np.array([gx, gy, z_cup])
+    # the cup's slide coordinates along the whole path, computed once (the loop only copies)
+    cup_q = path + offset + np.array([0.0, 0.0, half_h]) - cup_home
+
     def put_cup(pos, v, i=None):
-        data.qpos[cq] = pos - np.array([gx, gy, z_cup])
+        data.qpos[cq] = pos - cup_home
         data.qvel[cv] = v
         if rot is not None and i is not None:
             data.qpos[rq:rq + 4] = quats[i]
@@ -319,7 +323,11 @@ def simulate_grip(piece_spec_fn, grip_xy, thickness: float, path: np.ndarray, va
             if seal == "adhesion":
                 data.ctrl[0] = 0.0
             released = True
-        put_cup(p + offset + [0, 0, half_h], vel[i], i)
+        data.qpos[cq] = cup_q[i]
+        data.qvel[cv] = vel[i]
+        if rot is not None:
+            data.qpos[rq:rq + 4] = quats[i]
+            data.qvel[rv:rv + 3] = omega[i]
         mujoco.mj_step(model, data)
         z_track[i] = data.xpos[root_id][2]
         if i % check_every and i != len(path) - 1:
@@ -327,12 +335,13 @@ def simulate_grip(piece_spec_fn, grip_xy, thickness: float, path: np.ndarray, va
         if not lifted and z_track[i] > table_z + thickness / 2 + 0.005:
             lifted = True
         if lifted and hit is None and (watch_until_s is None or i * dt < watch_until_s):
-            for c in data.contact[:data.ncon]:
-                b1, b2 = model.geom_bodyid[c.geom1], model.geom_bodyid[c.geom2]
+            con = data.contact
+            for g1, g2 in zip(con.geom1[:data.ncon], con.geom2[:data.ncon]):
+                b1, b2 = model.geom_bodyid[g1], model.geom_bodyid[g2]
                 if (b1 == 0) != (b2 == 0) and root_id in (b1, b2) or (b1 == 0 and b2 in sheet_bodies) \
                         or (b2 == 0 and b1 in sheet_bodies):
-                    g0 = c.geom1 if b1 == 0 else c.geom2
-                    hit = (i * dt, model.geom(g0).name)
+                    g0 = g1 if b1 == 0 else g2
+                    hit = (i * dt, model.geom(int(g0)).name)
                     break
         if data.eq_active[eq_id]:
             # weld wrench on the sheet: J^T f over the weld's rows, free-joint dofs (force world, torque local)
@@ -345,7 +354,8 @@ def simulate_grip(piece_spec_fn, grip_xy, thickness: float, path: np.ndarray, va
             R = data.xmat[root_id].reshape(3, 3)
             tau_o = R @ qf[dadr + 3:dadr + 6]
             arm = R @ grip_local
-            tau_c = tau_o - np.cross(arm, F)
+            tau_c = tau_o - np.array([arm[1] * F[2] - arm[2] * F[1], arm[2] * F[0] - arm[0] * F[2],
+                                      arm[0] * F[1] - arm[1] * F[0]])
             n = data.xmat[cup_id].reshape(3, 3)[:, 2]  # cup axis, into the cup (the cup faces down)
             T = float(F @ n)
             shear = float(np.linalg.norm(F - T * n))
