@@ -57,6 +57,13 @@ __all__ = ["IO", "CellFrames", "DEFAULT_CELL", "HOME_AXES", "motion_plan_for_pie
 #: Digital I/O of the cell.
 IO = {"vacuum_out": 1, "marker_out": 2, "lamp_out": 3, "vacuum_ok_in": 1, "operator_ok_in": 2}
 
+#: Between marks farther apart than this (m), or with the marker turning more than
+#: ``MARK_HOP_TURN`` (rad) about the vertical, the marker lifts ``MARK_HOP_LIFT_M`` more and
+#: moves across by PTP instead of a straight LIN.
+MARK_HOP_M = 0.15
+MARK_HOP_TURN = math.radians(30.0)
+MARK_HOP_LIFT_M = 0.1
+
 #: Home {A1 0, A2 -90, A3 90, A4 0, A5 90, A6 0} (rad): the twin's home keyframe, wrist down.
 HOME_AXES = (0.0, -math.pi / 2, math.pi / 2, 0.0, math.pi / 2, 0.0)
 
@@ -293,13 +300,25 @@ def motion_plan_for_piece(piece: PiecePlan, density: float, cell: CellFrames = D
                 event("operator", IO["lamp_out"], False)
             k0 = len(moves)
             cs, sn = math.cos(su.yaw), math.sin(su.yaw)
+            prev = None
             for j, k in enumerate(su.marks):
                 m = piece.mark[k]
                 x = su.xy[0] + cs * (m[0] - cx) - sn * (m[1] - cy)
                 y = su.xy[1] + sn * (m[0] - cx) + cs * (m[1] - cy)
-                q = tool_down(_wrap(_radial(trk, (x, y)) + math.pi))  # marker: TCP z points back to the robot
+                yaw_m = _wrap(_radial(trk, (x, y)) + math.pi)  # marker: TCP z points back to the robot
+                q = tool_down(yaw_m)
+                if prev is not None and (math.dist(prev[:2], (x, y)) > MARK_HOP_M
+                                         or abs(_wrap(yaw_m - prev[2])) > MARK_HOP_TURN):
+                    # a long hop or a large turn of the tool: up, PTP across (a straight LIN between far
+                    # marks can pass by the A1 axis, where A1 would have to spin), down
+                    px0, py0, _ = prev
+                    add("lin", "MARKER", trk, (px0, py0, t + cell.clearance + MARK_HOP_LIFT_M), tool_down(prev[2]),
+                        comment=f"up from mark {su.marks[j - 1] + 1}")
+                    add("ptp", "MARKER", trk, (x, y, t + cell.clearance + MARK_HOP_LIFT_M), q,
+                        comment=f"across to mark {k + 1}")
                 add("ptp" if j == 0 else "lin", "MARKER", trk, (x, y, t + cell.clearance), q,
                     comment=f"above mark {k + 1}")
+                prev = (x, y, yaw_m)
                 add("lin", "MARKER", trk, (x, y, t), q, vel=cell.contact_vel, comment=f"on mark {k + 1}")
                 event("marker", IO["marker_out"], True, dwell=0.1)
                 event("marker", IO["marker_out"], False)
