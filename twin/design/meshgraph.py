@@ -103,7 +103,7 @@ def build_mesh_graph(layout: Layout, scene: DesignScene, outlines: dict[str, tup
             outl.append(tuple(outlines.get(p.piece_id, ())) if outlines else ())
             lo, hi = ext[s][k]
             q = p.quad  # used part: LL, LR, UR, UL over [start, start+length]
-            inv_len = 1.0 / max(p.length, 1e-12)
+            plen = max(p.length, 1e-12)
             ends_2d = ((q[0], q[3]), (q[1], q[2]))
 
             fl = [(tl, tr) for tl, tr in p.fold_stations if lo + 1e-6 < tl < hi - 1e-6 and lo + 1e-6 < tr < hi - 1e-6]
@@ -118,7 +118,7 @@ def build_mesh_graph(layout: Layout, scene: DesignScene, outlines: dict[str, tup
                 (x0, y0), (x1, y1) = ends_2d[side]
                 sv = side_verts.setdefault((s, side), [])
                 for tau in st[side]:
-                    f = (tau - p.start) * inv_len
+                    f = (tau - p.start) / plen
                     vi = len(v2)
                     vid[side, tau] = vi
                     v2.append((float(x0 + f * (x1 - x0)), float(y0 + f * (y1 - y0))))
