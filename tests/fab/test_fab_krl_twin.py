@@ -104,5 +104,5 @@ def test_relocated_marks_are_reached_by_the_twins_ik():
         except Exception:
             q = be.ik(*matrix_to_pose(T), np.array(mp.home))
         assert q is not None, m.comment
-        n += 1
-    assert n == 3 * len(p.mark)
+        n += m.comment.startswith(("above mark", "on mark", "off mark"))
+    assert n == 3 * len(p.mark)  # (plus the lifts and PTP hops between far-apart marks, also reached)
