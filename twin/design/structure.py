@@ -415,5 +415,6 @@ def analyse(vertices, faces, face_piece, piece_metal, piece_thickness, anchors, 
         "max_utilisation": float(util.max()),
         "mass_kg": sol.mass,
         "reactions_N": anchor_react,
-        "fe": {"nodes": len(model.nodes), "quads": m, "joint_springs": int(len(model.springs)), "refine": refine},
+        "fe": {"nodes": len(model.nodes), "quads": m, "joint_springs": int(len(model.springs)), "refine": refine,
+               "element": f"{bending}{'+qm6' if incompatible else ''}"},
     } | split
