@@ -106,3 +106,23 @@ def test_relocated_marks_are_reached_by_the_twins_ik():
         assert q is not None, m.comment
         n += m.comment.startswith(("above mark", "on mark", "off mark"))
     assert n == 3 * len(p.mark)  # (plus the lifts and PTP hops between far-apart marks, also reached)
+
+
+def test_long_strip_program_runs_in_the_twin(tmp_path):
+    """A 0.45 m strip's whole program (far-apart marks crossed by PTP, a fold pressed in four
+    presses along the die) runs in the commissioning stage's interpreter to its final pose."""
+    krl = pytest.importorskip("twin.comms.krl")
+    from twin.comms.backend import make_backend
+    from twin.comms.krl.interp import IOBus
+    from twin.fab.piece import plan_piece
+
+    p = plan_piece("L2", "aluminium", 0.0005, ((0.0, 0.0), (0.45, 0.0), (0.45, 0.2), (0.0, 0.2)),
+                   [(((0.0, 0.1), (0.45, 0.1)), "valley", math.radians(8))])  # 4 marks: the corners
+    mp = motion_plan_for_piece(p, 2680.0)
+    assert any(m.comment.startswith("across to mark") for m in mp.moves)
+    assert p.folds[0].robot_ok and len(p.folds[0].strokes) == 4
+    src, dat = write_krl(mp, tmp_path)
+    prog, decls = krl.load_program(src)
+    io = IOBus(inputs={IO["vacuum_ok_in"]: True, IO["operator_ok_in"]: True})
+    s = krl.run_program(prog, decls, make_backend("mujoco"), io=io).summary()
+    assert s["motions"] == len(mp.moves) and not s["truncated"] and s["final_deviation_mm"] < 0.1

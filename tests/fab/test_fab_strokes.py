@@ -97,3 +97,13 @@ def test_strokes_round_trip_in_the_fold_record():
     f = plan_fold(GALV, 0.0006, math.radians(10), ((0.0, 0.0), (0.3, 0.0)), flange_lengths=(0.05, 0.3), dies=DIE_SET)
     back = FoldSpec.from_dict(f.to_dict())
     assert back == f and len(back.strokes) == 3
+
+
+def test_fold_longer_than_the_die_is_manual():
+    g = cell_geometry()
+    L = g.die_length + 0.05
+    f = plan_fold(get_material("aluminium"), 0.0005, math.radians(5), ((0.0, 0.0), (L, 0.0)),
+                  flange_lengths=(0.05, 0.05), dies=DIE_SET)
+    assert not f.robot_ok and f"longer than the {g.die_length * 1e3:.0f} mm dies" in f.manual_reason
+    assert plan_fold(get_material("aluminium"), 0.0005, math.radians(5), ((0.0, 0.0), (g.die_length, 0.0)),
+                     flange_lengths=(0.05, 0.05), dies=DIE_SET).robot_ok

@@ -213,10 +213,16 @@ def plan_fold(material: Material, thickness: float, target_angle: float,
         comp, geom, strokes, force = _plan_on(material, thickness, target_angle, length, die, table, flange_lengths,
                                               piece, fold, blade, overhang, cap)
     beyond = blade_beyond_fold(strokes, length, overhang) if die is not None else 0.0
-    ok = die is not None and robot_can_push(force, cap) and beyond <= 1e-6
+    from twin.records.cell import cell_geometry
+
+    die_len = cell_geometry().die_length
+    ok = die is not None and robot_can_push(force, cap) and beyond <= 1e-6 and length <= die_len + 1e-9
     reason = ""
     if not ok:
-        if die is None:
+        if die is not None and length > die_len + 1e-9:
+            reason = (f"the fold is {length * 1e3:.0f} mm long, longer than the {die_len * 1e3:.0f} mm dies in the "
+                      f"holder (scenes/fabrication_cell/cell.toml)")
+        elif die is None:
             reason = "no die of the set fits the flanges (" + "; ".join(f"{n}: {r}" for n, r in why) + "): fold by hand"
         elif beyond > 1e-6:
             reason = (f"the {blade * 1e3:.0f} mm punch blade would also press {beyond * 1e3:.0f} mm of sheet past "
