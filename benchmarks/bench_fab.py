@@ -161,6 +161,17 @@ def canopy(layout_dir: Path | None = None) -> dict:
         folds_mod.plan_strokes = split
     whole_robot = collections.Counter("flap" if f.joint else "corrugation" for p in whole.pieces for f in p.folds
                                       if f.robot_ok)
+    # what-if: a shorter punch blade (a second punch on the end effector): more, shorter presses
+    short_robot = {}
+    blade = folds_mod._blade
+    for b in (0.06, 0.08):
+        folds_mod._blade = lambda b=b: b
+        try:
+            sp, _ = build_plan(ff, sources, order, source=str(d))
+        finally:
+            folds_mod._blade = blade
+        short_robot[b] = collections.Counter("flap" if f.joint else "corrugation" for p in sp.pieces for f in p.folds
+                                             if f.robot_ok)
     presses = collections.Counter(len(f.strokes) for f, _, _ in folds if f.robot_ok)
     # the manual laps: why, and what a 21 mm lap would allow (U40 needs >= 20 mm at these angles)
     from twin.fab.folds import plan_fold
@@ -201,7 +212,7 @@ def canopy(layout_dir: Path | None = None) -> dict:
             "max_pair_mm": max((b.error for b in bolts), default=0.0) * 1e3, "bolts": len(bolts),
             "bolt_sizes": dict(json_sizes), "max_flat_mm": max(shortened, default=0.0) * 1e3,
             "residuals": dict(ff.residuals), "unbolted": len(plan.extra.get("unbolted_joints", ())),
-            "whole_robot": whole_robot, "presses": dict(sorted(presses.items())), "lap_why": dict(lap_why),
+            "whole_robot": whole_robot, "short_robot": short_robot, "presses": dict(sorted(presses.items())), "lap_why": dict(lap_why),
             "laps_21mm_robot": wider, "nominal_far": nominal_far, "placement_notes": dict(notes)}
 
 
@@ -228,6 +239,8 @@ def main() -> None:
     print(f"  on U20 alone: robot folds {dict(c['u20_robot'])}")
     print(f"  whole fold in one press (baseline, same run): robot folds {dict(c['whole_robot'])}")
     print(f"  presses per robot fold: {c['presses']}")
+    for b, cnt in c["short_robot"].items():
+        print(f"  what-if, a {b * 1e3:.0f} mm punch blade: robot folds {dict(cnt)}")
     print(f"  manual laps: {c['lap_why']}; with 21 mm laps {c['laps_21mm_robot']} of them would be the robot's")
     print(f"  pieces with targets beyond the arm: {len(c['summary']['out_of_reach'])} "
           f"(nominal station pose, no placement search: {c['nominal_far']}); placements: {c['placement_notes']}")
