@@ -37,17 +37,20 @@ class Weights:
     stock decides what can be built, the target what is wished for); ``inside`` is the
     hard 2D limit (stock outline), strengthened by :func:`form_find` where it is violated.
     Measured on the canopy: with isometry/planarity at 1 the equilibrium keeps 1.5 mm of
-    non-planarity and 8 mm of sheet stretch; at 10 both fall below the tolerance.  Pull
-    0.15 and fold angle 0.3 (were 0.05 each): the fast mode's form 12.8 → 5.4 mm mean off
-    target, fold angles at most 13.7 → 7.8° off theirs (settled: 6.0 → 3.1 mm, 9.6 → 6.3°;
-    arch fast: 14.3 → 6.8 mm, 21.8 → 9.5°), for ~20 % more iterations.
+    non-planarity and 8 mm of sheet stretch; at 10 both fall below the tolerance, at 20 the
+    equilibrium sits well below it (canopy settled 0.27 → 0.15 mm), which the fast stop test
+    needs: a threshold near the equilibrium is crossed late or not at all.  Chosen over the
+    four scene families (canopy, arch, vault3, saddle; fast and settled): isometry and
+    planarity 20, pull 0.05, fold angle 0.1 converge on all eight; the former 10/10/0.05/0.05
+    failed saddle settled, a stronger pull (0.1-0.15, with fold 0.1-0.3: forms nearer the
+    target on canopy and arch) failed vault3 (pieces pulled out of their outlines).
     """
 
-    isometry: float = 10.0
-    planarity: float = 10.0
-    fold_angle: float = 0.3
+    isometry: float = 20.0
+    planarity: float = 20.0
+    fold_angle: float = 0.1
     mountain_valley: float = 1.0
-    pull: float = 0.15
+    pull: float = 0.05
     smooth: float = 0.01
     inside: float = 10.0
     usage: float = 0.002
