@@ -77,3 +77,27 @@ def test_concave_face_collision_pieces_are_convex_and_cover_it():
     assert U.difference(P).area <= _HULL_TOL * P.length
     # no slivers left on this outline (its triangulation has triangles of fatness 0.003)
     assert min(_fatness(q) for q in parts) > 0.3
+
+
+def test_fold_lines_meeting_at_a_shallow_notch_still_form_a_tree():
+    """fab's later flat pattern of the same canopy piece: three fold lines meet 0.3 mm from the
+    notch's corner, and their 1 mm extensions cut two slivers (0.002 and 0.055 mm²) off it;
+    those are no panels, and the piece still splits into its 5 faces, one hinge per fold."""
+    from twin.sim.hinge import hinge_params
+    from twin.sim.sheet import FoldHinge, piece_spec, split_faces
+    from twin.stock.materials import get_material
+
+    cut = ((0.17469, -0.00122), (0.21684, 0.00025), (0.21709, 0.00024), (0.2255, 0.00012), (0.25904, 0.00032),
+           (0.36961, 0.11405), (0.36901, 0.15647), (0.25633, 0.26239), (0.1391, 0.36329), (0.00356, 0.1987),
+           (4e-05, 0.19439), (0.00335, 0.15222), (0.06825, 0.09644), (0.11007, 0.09959), (0.11203, 0.05723))
+    lines = (((0.21697, 0.00012), (0.36901, 0.15647)), ((0.11032, 0.09936), (0.25633, 0.26239)),
+             ((0.11032, 0.09936), (0.21697, 0.00012)), ((4e-05, 0.19439), (0.11032, 0.09936)))
+    faces = split_faces(cut, lines, "S00-000")
+    assert len(faces) == 5
+    from shapely.geometry import Polygon
+
+    assert abs(sum(Polygon(f).area for f in faces) - Polygon(cut).area) < 1e-7  # nothing of size lost
+    g = get_material("galvanized_steel")
+    hinge = hinge_params(g, 0.0005, 0.15, 0.5)
+    _, pm = piece_spec("S00-000", cut, g, 0.0005, [FoldHinge(ln, "valley", hinge) for ln in lines])
+    assert all(j is not None for j in pm.fold_joints)

@@ -107,6 +107,8 @@ class PieceModel:
 
 
 _SPLIT_CACHE: dict = {}
+#: Faces of a split smaller than this (m², 1 mm²) are dropped (:func:`_split_faces`).
+_MIN_FACE_AREA = 1e-6
 
 
 def split_faces(outline: np.ndarray, lines: list[tuple[tuple[float, float], tuple[float, float]]],
@@ -161,7 +163,10 @@ def _split_faces(outline: np.ndarray, lines: list[tuple[tuple[float, float], tup
         segs.append(shapely.snap(seg.intersection(grown), poly.exterior, 1e-6))
     faces = []
     for pc in polygonize(unary_union([poly.exterior] + segs)):
-        if pc.area <= 1e-10 or not poly.buffer(1e-9).contains(pc.representative_point()):
+        # slivers under _MIN_FACE_AREA are no panels: where fold lines meet at a relief notch
+        # their 1 mm extensions can cut the notch's corner off (0.002-0.06 mm² on fab's plans),
+        # and such a face, touching no fold line's middle, would break the tree of hinges
+        if pc.area <= _MIN_FACE_AREA or not poly.buffer(1e-9).contains(pc.representative_point()):
             continue
         pc = pc.simplify(1e-9)
         ext = np.asarray(pc.exterior.coords)[:-1]
