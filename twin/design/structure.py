@@ -4,14 +4,17 @@ Input is the relaxed 3D mesh as form-finding returns it (vertices, polygon faces
 piece each face belongs to; neighbouring pieces share the vertices of their joint edges)
 with per-piece metal and thickness, the support vertices and the scene's loads.
 
-Element: flat shell quads with discrete-Kirchhoff (DKQ) bending and a bilinear membrane
-enriched with QM6 incompatible modes (:mod:`twin.design.fe.mitc4`, :mod:`twin.design.fe.dkq`).
+Element: flat shell quads with discrete-Kirchhoff (DKQ) bending and the GQ12 membrane
+with drilling rotations (:mod:`twin.design.fe.dkq`, :mod:`twin.design.fe.gq12`) — the
+formulation of OpenSees' ShellDKGQ, which it equals on the same mesh to ~1e-9 (tests).
 The faces are thin sheet panels between folds, 2 elements across at refine 1: MITC4's
 Reissner–Mindlin bending is rigid on a clamped panel that coarse (its only mode is
-transverse shear), DKQ is exact there; the canopy's deflection at refine 1 is within
-~5 % of refine 3 with DKQ (MITC4: 0.55 of the converged value).  DKQ's bending equals
-OpenSees' ShellDKGQ (tests); plain MITC4 (``bending="mitc4", incompatible=False``)
-equals OpenSees' ShellMITC4.
+transverse shear), DKQ is exact there; the bilinear membrane locks in in-plane bending
+of a flank, GQ12 much less (a 2 × 1 in-plane cantilever 0.85 of beam theory, bilinear
++ QM6 modes 0.59).  On the canopy, refine 1 is within ~2 % of refine 8 with DKQ+GQ12
+(DKQ+QM6: 10 % under).  ``membrane="qm6"`` is the previous element (bilinear + QM6
+incompatible modes + Hughes–Brezzi drilling), ``bending="mitc4", membrane="bilinear"``
+plain MITC4 = OpenSees' ShellMITC4.
 
 Meshing: every face polygon is split into quads at its centroid and edge mid-points
 (k quads for a k-gon), each refined ``refine × refine``; shared fold edges inside a piece
@@ -50,6 +53,7 @@ from typing import Sequence
 
 import numpy as np
 
+from twin.design.fe.mitc4 import _membrane_kind
 from twin.design.fe.model import DOF, ShellModel, solve_cases
 from twin.errors import EvaluationError
 from twin.stock.materials import get_material
@@ -138,12 +142,13 @@ def _split_face(corners: np.ndarray) -> list[np.ndarray]:
 def build_shell(vertices: np.ndarray, faces: Sequence[Sequence[int]], face_piece: Sequence[int],
                 piece_metal: Sequence[str], piece_thickness: Sequence[float], anchors: Sequence[int],
                 refine: int = 2, joint: BoltJoint = BoltJoint(), incompatible: bool = True,
-                bending: str = "dkq"):
+                bending: str = "dkq", membrane: str | None = "gq12"):
     """The FE model of a form-found shell (without loads).
 
     The element (see the module docstring): ``bending="dkq"`` (discrete Kirchhoff, thin
-    sheet) with ``incompatible=True`` (QM6 membrane modes); ``bending="mitc4",
-    incompatible=False`` is plain MITC4, OpenSees' ShellMITC4.
+    sheet) with ``membrane="gq12"`` (= OpenSees ShellDKGQ); ``"qm6"``/``"bilinear"`` the
+    others (``membrane=None``: from ``incompatible``); ``bending="mitc4",
+    membrane="bilinear"`` is plain MITC4, OpenSees' ShellMITC4.
 
     Returns:
         model: :class:`ShellModel` (self-weight on, no other loads yet);
@@ -229,7 +234,8 @@ def build_shell(vertices: np.ndarray, faces: Sequence[Sequence[int]], face_piece
         raise EvaluationError("structure: no support vertices (anchors) in the mesh; the scene needs supports")
     springs, kvals = _joint_springs(nodes, quads, pairs, node_piece, elem_piece, piece_metal, piece_thickness, mats, joint)
     model = ShellModel(nodes, quads, E, nu, t, rho, fy, fixed, springs=springs, spring_stiffness=kvals,
-                       element_group=elem_face, incompatible=incompatible, bending=bending)
+                       element_group=elem_face, incompatible=incompatible, bending=bending,
+                       membrane=membrane)
     return model, vertex_node, elem_face
 
 
@@ -341,14 +347,14 @@ def _free_boundary_vertices(faces, anchors) -> np.ndarray:
 
 def analyse(vertices, faces, face_piece, piece_metal, piece_thickness, anchors, loads, refine: int = 2,
             joint: BoltJoint = BoltJoint(), panels: bool = False, incompatible: bool = True,
-            bending: str = "dkq") -> dict:
+            bending: str = "dkq", membrane: str | None = "gq12") -> dict:
     """Deflections, mass, utilisation and reactions of a form-found shell under the scene's loads.
 
     Args:
         vertices (n, 3), faces, face_piece (F,), piece_metal/piece_thickness (P,), anchors:
             the form-found mesh (m) and its supports.
         loads: :class:`twin.records.design.Loads`.
-        incompatible, bending: the element (:func:`build_shell`).
+        incompatible, bending, membrane: the element (:func:`build_shell`).
         panels: add ``panels``, the local check of every flat panel (flank between folds)
             as a large-deflection plate strip (:func:`twin.design.fe.panel.panel_check`).
     Returns:
@@ -361,7 +367,7 @@ def analyse(vertices, faces, face_piece, piece_metal, piece_thickness, anchors, 
         ``reactions_N`` (per anchor vertex, governing case), ``fe`` mesh sizes.
     """
     model, vertex_node, elem_face = build_shell(vertices, faces, face_piece, piece_metal, piece_thickness,
-                                                anchors, refine, joint, incompatible, bending)
+                                                anchors, refine, joint, incompatible, bending, membrane)
     m = len(model.quads)
     cases = {"self_weight": dict()}
     if loads.snow:
@@ -416,5 +422,5 @@ def analyse(vertices, faces, face_piece, piece_metal, piece_thickness, anchors, 
         "mass_kg": sol.mass,
         "reactions_N": anchor_react,
         "fe": {"nodes": len(model.nodes), "quads": m, "joint_springs": int(len(model.springs)), "refine": refine,
-               "element": f"{bending}{'+qm6' if incompatible else ''}"},
+               "element": f"{bending}+{_membrane_kind(membrane, incompatible)}"},
     } | split

@@ -154,7 +154,7 @@ def _transform(R: np.ndarray) -> np.ndarray:
 
 
 def stiffness(xyz: np.ndarray, E: np.ndarray, nu: np.ndarray, t: np.ndarray, incompatible: bool = False,
-              bending: str = "mitc4") -> np.ndarray:
+              bending: str = "mitc4", membrane: str | None = None) -> np.ndarray:
     """Global-frame element stiffness matrices.
 
     Args:
@@ -171,12 +171,23 @@ def stiffness(xyz: np.ndarray, E: np.ndarray, nu: np.ndarray, t: np.ndarray, inc
         bending: ``"mitc4"`` (Reissner–Mindlin with MITC4 shear) or ``"dkq"`` (discrete
             Kirchhoff, :mod:`twin.design.fe.dkq`: thin plates, no transverse shear; the
             bending of OpenSees' ShellDKGQ).
+        membrane: ``"bilinear"`` (+ Hughes–Brezzi drilling penalty, ShellMITC4's),
+            ``"qm6"`` (the same with the incompatible modes) or ``"gq12"`` (Long & Xu's
+            generalized conforming membrane with drilling fields, :mod:`twin.design.fe.gq12`,
+            ShellDKGQ's, no penalty); None: ``"qm6"`` if ``incompatible`` else ``"bilinear"``.
     Returns:
         (m, 24, 24) stiffness matrices (N/m, N, N·m) for DOFs ordered node-major
         (u, v, w, θx, θy, θz) in the global frame.
     """
+    membrane = _membrane_kind(membrane, incompatible)
+    incompatible = membrane == "qm6"
     R, xl = element_frames(xyz)
     Dm, Db, Ds, ktt = _constitutive(np.asarray(E, float), np.asarray(nu, float), np.asarray(t, float))
+    gq = None
+    if membrane == "gq12":
+        from twin.design.fe import gq12
+
+        gq = gq12.drill_coefficients(xl)
     dkq_T = None
     if bending == "dkq":
         from twin.design.fe import dkq
@@ -197,13 +208,16 @@ def stiffness(xyz: np.ndarray, E: np.ndarray, nu: np.ndarray, t: np.ndarray, inc
     for xi, eta in GAUSS:
         Bm, Bd, Bb, detJ, Jinv = _b_matrices(xl, xi, eta)
         w = detJ[:, None, None]
+        if gq is not None:
+            Bm = gq12.membrane_b(np.einsum("mia,an->min", Jinv, _shape(xi, eta)[1]), Jinv, gq, xi, eta)
         if dkq_T is None:
             Bs = _shear_b(xl, xi, eta, Jinv, tying)
             K += w * (_bt(Bm) @ (Dm @ Bm) + _bt(Bb) @ (Db @ Bb) + _bt(Bs) @ (Ds @ Bs))
         else:
             Bb = dkq.bending_b(xl, Jinv, xi, eta, dkq_T)
             K += w * (_bt(Bm) @ (Dm @ Bm) + _bt(Bb) @ (Db @ Bb))
-        K += (w[:, :, 0] * ktt[:, None])[:, :, None] * (Bd[:, :, None] * Bd[:, None, :])
+        if gq is None:
+            K += (w[:, :, 0] * ktt[:, None])[:, :, None] * (Bd[:, :, None] * Bd[:, None, :])
         if incompatible:
             # modes (a_u1, a_u2, a_v1, a_v2): ∂(1−ξ²)/∂ξ = −2ξ, ∂(1−η²)/∂η = −2η; Cartesian
             # derivatives J0⁻¹·(natural) scaled by det J0 / det J (Taylor's QM6)
@@ -221,6 +235,14 @@ def stiffness(xyz: np.ndarray, E: np.ndarray, nu: np.ndarray, t: np.ndarray, inc
         K -= Kua @ np.linalg.solve(Kaa, _bt(Kua))
     T = _transform(R)
     return _bt(T) @ K @ T
+
+
+def _membrane_kind(membrane: str | None, incompatible: bool) -> str:
+    if membrane is None:
+        return "qm6" if incompatible else "bilinear"
+    if membrane not in ("bilinear", "qm6", "gq12"):
+        raise ValueError(f"membrane must be 'bilinear', 'qm6' or 'gq12', got {membrane!r}")
+    return membrane
 
 
 def _bt(B: np.ndarray) -> np.ndarray:
@@ -244,7 +266,8 @@ def shape_area_weights(xyz: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndar
     return weights, weights.sum(axis=1), R[:, 2]
 
 
-def centre_stresses(xyz: np.ndarray, u_elem: np.ndarray, E, nu, t, bending: str = "mitc4") -> dict[str, np.ndarray]:
+def centre_stresses(xyz: np.ndarray, u_elem: np.ndarray, E, nu, t, bending: str = "mitc4",
+                    membrane: str = "bilinear") -> dict[str, np.ndarray]:
     """Stress resultants and surface von Mises stress at element centres.
 
     Args:
@@ -262,6 +285,11 @@ def centre_stresses(xyz: np.ndarray, u_elem: np.ndarray, E, nu, t, bending: str 
         from twin.design.fe import dkq
 
         Bb = dkq.bending_b(xl, Jinv0, 0.0, 0.0)
+    if membrane == "gq12":
+        from twin.design.fe import gq12
+
+        _, dn0 = _shape(0.0, 0.0)
+        Bm = gq12.membrane_b(np.einsum("mia,an->min", Jinv0, dn0), Jinv0, gq12.drill_coefficients(xl), 0.0, 0.0)
     N = np.einsum("mab,mbj,mj->ma", Dm, Bm, ul)
     M = np.einsum("mab,mbj,mj->ma", Db, Bb, ul)
     vm = np.zeros(xyz.shape[0])

@@ -43,6 +43,8 @@ class ShellModel:
         incompatible: membrane enriched with incompatible modes (QM6, see
             :func:`twin.design.fe.mitc4.stiffness`); False: plain MITC4 = OpenSees ShellMITC4.
         bending: ``"mitc4"`` or ``"dkq"`` (discrete Kirchhoff, :mod:`twin.design.fe.dkq`).
+        membrane: ``"bilinear"``, ``"qm6"`` or ``"gq12"`` (:mod:`twin.design.fe.gq12`, with
+            ``bending="dkq"`` = OpenSees ShellDKGQ); None: from ``incompatible``.
     """
 
     nodes: np.ndarray
@@ -62,6 +64,7 @@ class ShellModel:
     element_group: np.ndarray | None = None
     incompatible: bool = False
     bending: str = "mitc4"
+    membrane: str | None = None
 
     def __post_init__(self):
         self.nodes = np.asarray(self.nodes, float)
@@ -116,7 +119,7 @@ class ShellModel:
     def stiffness_matrix(self) -> sp.csc_matrix:
         """Assembled global stiffness (n_dof, n_dof), sparse CSC."""
         ke = mitc4.stiffness(self.nodes[self.quads], self.E, self.nu, self.t, incompatible=self.incompatible,
-                             bending=self.bending)
+                             bending=self.bending, membrane=self.membrane)
         dofs = self.element_dofs()
         rows = np.repeat(dofs, 24, axis=1).reshape(-1)
         cols = np.tile(dofs, (1, 24)).reshape(-1)
@@ -234,7 +237,8 @@ def solve_cases(model: ShellModel, cases: dict[str, dict], self_weight: bool | N
         f = loads[name]
         r = K @ u - f
         st = mitc4.centre_stresses(model.nodes[model.quads], u[model.element_dofs()], model.E, model.nu, model.t,
-                                   bending=model.bending)
+                                   bending=model.bending,
+                                   membrane=mitc4._membrane_kind(model.membrane, model.incompatible))
         vm = st["von_mises"]
         out[name] = ShellSolution(
             displacements=u.reshape(-1, DOF),
