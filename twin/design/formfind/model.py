@@ -37,17 +37,18 @@ class Weights:
     stock decides what can be built, the target what is wished for); ``inside`` is the
     hard 2D limit (stock outline), strengthened by :func:`form_find` where it is violated.
     Measured on the canopy: with isometry/planarity at 1 the equilibrium keeps 1.5 mm of
-    non-planarity and 8 mm of sheet stretch; at 10 both fall below the tolerance, at 20 the
-    equilibrium sits well below it (canopy settled 0.27 → 0.15 mm), which the fast stop test
-    needs: a threshold near the equilibrium is crossed late or not at all.  Chosen over the
-    four scene families (canopy, arch, vault3, saddle; fast and settled): isometry and
-    planarity 20, pull 0.05, fold angle 0.1 converge on all eight; the former 10/10/0.05/0.05
-    failed saddle settled, a stronger pull (0.1-0.15, with fold 0.1-0.3: forms nearer the
-    target on canopy and arch) failed vault3 (pieces pulled out of their outlines).
+    non-planarity and 8 mm of sheet stretch; at 10 both fall below the tolerance, at 15 the
+    equilibrium sits clearly below it (canopy settled 0.29 → 0.23 mm).  Chosen over the four
+    scene families (canopy, arch, vault3, saddle; fast and settled stop): isometry and
+    planarity 15, pull 0.05, fold angle 0.1 converge in all eight; 10/10 (with fold 0.05 or
+    0.1) fails saddle settled, 20/20 converges too but leaves the canopy's fast form rougher
+    (125 / 17 mm max / mean off target against 52 / 15), and a stronger pull (0.1-0.15, fold
+    0.1-0.3: forms nearer the target on canopy and arch) fails vault3 (pieces pulled out of
+    their outlines).
     """
 
-    isometry: float = 20.0
-    planarity: float = 20.0
+    isometry: float = 15.0
+    planarity: float = 15.0
     fold_angle: float = 0.1
     mountain_valley: float = 1.0
     pull: float = 0.05
