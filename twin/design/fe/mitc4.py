@@ -30,7 +30,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["element_frames", "stiffness", "shape_area_weights", "centre_stresses"]
+__all__ = ["element_frames", "stiffness", "shape_area_weights", "centre_operator", "centre_stresses",
+           "surface_von_mises"]
 
 _G = 1.0 / np.sqrt(3.0)
 #: Gauss points (ξ, η) of the 2×2 rule, weights 1.
@@ -266,20 +267,11 @@ def shape_area_weights(xyz: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndar
     return weights, weights.sum(axis=1), R[:, 2]
 
 
-def centre_stresses(xyz: np.ndarray, u_elem: np.ndarray, E, nu, t, bending: str = "mitc4",
-                    membrane: str = "bilinear") -> dict[str, np.ndarray]:
-    """Stress resultants and surface von Mises stress at element centres.
-
-    Args:
-        xyz: (m, 4, 3) node coordinates; u_elem: (m, 24) global element displacements.
-    Returns:
-        dict with ``N`` (m, 3) membrane forces (N/m), ``M`` (m, 3) moments (N·m/m),
-        ``von_mises`` (m,) the larger surface von Mises stress (Pa).
-    """
+def centre_operator(xyz: np.ndarray, E, nu, t, bending: str = "mitc4", membrane: str = "bilinear") -> np.ndarray:
+    """(m, 6, 24) map from global element displacements to the centre's stress resultants
+    ``(Nx, Ny, Nxy, Mx, My, Mxy)`` in the element frame (N/m, N·m/m)."""
     R, xl = element_frames(xyz)
-    t = np.asarray(t, float)
-    Dm, Db, _, _ = _constitutive(np.asarray(E, float), np.asarray(nu, float), t)
-    ul = np.einsum("mij,mj->mi", _transform(R), u_elem)
+    Dm, Db, _, _ = _constitutive(np.asarray(E, float), np.asarray(nu, float), np.asarray(t, float))
     Bm, _, Bb, _, Jinv0 = _b_matrices(xl, 0.0, 0.0)
     if bending == "dkq":
         from twin.design.fe import dkq
@@ -290,11 +282,32 @@ def centre_stresses(xyz: np.ndarray, u_elem: np.ndarray, E, nu, t, bending: str 
 
         _, dn0 = _shape(0.0, 0.0)
         Bm = gq12.membrane_b(np.einsum("mia,an->min", Jinv0, dn0), Jinv0, gq12.drill_coefficients(xl), 0.0, 0.0)
-    N = np.einsum("mab,mbj,mj->ma", Dm, Bm, ul)
-    M = np.einsum("mab,mbj,mj->ma", Db, Bb, ul)
-    vm = np.zeros(xyz.shape[0])
-    for s in (-1.0, 1.0):  # bottom, top surface: σ(±t/2) = N/t ± 6M/t²
-        sig = N / t[:, None] + s * 6.0 * M / (t[:, None] ** 2)
-        sx, sy, txy = sig[:, 0], sig[:, 1], sig[:, 2]
-        vm = np.maximum(vm, np.sqrt(sx**2 - sx * sy + sy**2 + 3 * txy**2))
-    return {"N": N, "M": M, "von_mises": vm}
+    S = np.concatenate([Dm @ Bm, Db @ Bb], axis=1)  # local DOFs
+    return np.einsum("mkbj,mji->mkbi", S.reshape(-1, 6, 8, 3), R).reshape(-1, 6, 24)  # · T (block-diagonal R)
+
+
+def surface_von_mises(N: np.ndarray, M: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """(m, ...) larger of the two surface von Mises stresses σ(±t/2) = N/t ± 6M/t² (Pa)
+    for resultants N, M of shape (m, 3, ...)."""
+    t = np.asarray(t, float).reshape((-1,) + (1,) * (N.ndim - 2))
+    vm = None
+    for s in (-1.0, 1.0):
+        sx, sy, txy = (N[:, k] / t + s * 6.0 * M[:, k] / t**2 for k in range(3))
+        v = np.sqrt(sx**2 - sx * sy + sy**2 + 3 * txy**2)
+        vm = v if vm is None else np.maximum(vm, v)
+    return vm
+
+
+def centre_stresses(xyz: np.ndarray, u_elem: np.ndarray, E, nu, t, bending: str = "mitc4",
+                    membrane: str = "bilinear") -> dict[str, np.ndarray]:
+    """Stress resultants and surface von Mises stress at element centres.
+
+    Args:
+        xyz: (m, 4, 3) node coordinates; u_elem: (m, 24) global element displacements.
+    Returns:
+        dict with ``N`` (m, 3) membrane forces (N/m), ``M`` (m, 3) moments (N·m/m),
+        ``von_mises`` (m,) the larger surface von Mises stress (Pa).
+    """
+    NM = np.einsum("mkj,mj->mk", centre_operator(xyz, E, nu, t, bending, membrane), u_elem)
+    N, M = NM[:, :3], NM[:, 3:]
+    return {"N": N, "M": M, "von_mises": surface_von_mises(N, M, t)}

@@ -97,10 +97,14 @@ class ShellModel:
         _, area, _ = mitc4.shape_area_weights(self.nodes[self.quads])
         return float(np.sum(area * self.t * self.rho))
 
-    def load_vector(self) -> np.ndarray:
-        """(n_dof,) consistent load vector from self-weight, area loads, pressure and nodal loads."""
-        xyz = self.nodes[self.quads]
-        weights, _, normals = mitc4.shape_area_weights(xyz)
+    def load_vector(self, geometry: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+        """(n_dof,) consistent load vector from self-weight, area loads, pressure and nodal loads.
+
+        Args:
+            geometry: :func:`twin.design.fe.mitc4.shape_area_weights` of the elements when
+                already computed (the load cases of :func:`solve_cases` share it).
+        """
+        weights, _, normals = geometry if geometry is not None else mitc4.shape_area_weights(self.nodes[self.quads])
         f = np.zeros((len(self.nodes), DOF))
         per_area = np.zeros((len(self.quads), 3))
         if self.self_weight:
@@ -110,16 +114,23 @@ class ShellModel:
             per_area[:, 2] -= np.asarray(self.area_load_z, float) * np.abs(normals[:, 2])
         if self.pressure is not None:
             per_area += np.asarray(self.pressure, float)[:, None] * normals
-        contrib = weights[:, :, None] * per_area[:, None, :]  # (m, 4, 3)
-        np.add.at(f[:, :3], self.quads.reshape(-1), contrib.reshape(-1, 3))
+        contrib = (weights[:, :, None] * per_area[:, None, :]).reshape(-1, 3)  # (m·4, 3)
+        q = self.quads.reshape(-1)
+        n = len(self.nodes)
+        for k in range(3):
+            f[:, k] = np.bincount(q, weights=contrib[:, k], minlength=n)
         if self.nodal_loads is not None:
             f += np.asarray(self.nodal_loads, float)
         return f.reshape(-1)
 
-    def stiffness_matrix(self) -> sp.csc_matrix:
+    def element_stiffness(self) -> np.ndarray:
+        """(m, 24, 24) global-frame element stiffness matrices."""
+        return mitc4.stiffness(self.nodes[self.quads], self.E, self.nu, self.t, incompatible=self.incompatible,
+                               bending=self.bending, membrane=self.membrane)
+
+    def stiffness_matrix(self, ke: np.ndarray | None = None) -> sp.csc_matrix:
         """Assembled global stiffness (n_dof, n_dof), sparse CSC."""
-        ke = mitc4.stiffness(self.nodes[self.quads], self.E, self.nu, self.t, incompatible=self.incompatible,
-                             bending=self.bending, membrane=self.membrane)
+        ke = self.element_stiffness() if ke is None else ke
         dofs = self.element_dofs()
         rows = np.repeat(dofs, 24, axis=1).reshape(-1)
         cols = np.tile(dofs, (1, 24)).reshape(-1)
@@ -198,6 +209,84 @@ def _spd_solve(A: sp.spmatrix, b: np.ndarray) -> np.ndarray:
     return np.array(B).reshape(b.shape)
 
 
+class _Pattern:
+    """Where each element and spring stiffness entry goes in the lower triangle of the
+    free-free stiffness (CSC order), and the CHOLMOD matrix and symbolic factor of that
+    pattern.  Depends on the mesh topology, supports and springs only, so it is cached:
+    repeated analyses of one mesh (load cases, thickness/material changes, sensitivity
+    studies) skip the index work and the ordering."""
+
+    def __init__(self, model: "ShellModel"):
+        import cvxopt
+        import cvxopt.cholmod
+
+        fixed = model.fixed.reshape(-1)
+        self.free = np.flatnonzero(~fixed)
+        nf = len(self.free)
+        fidx = np.full(model.n_dof, -1, np.int64)
+        fidx[self.free] = np.arange(nf)
+        rows, cols = _entry_dofs(model)
+        fr, fc = fidx[rows], fidx[cols]
+        self.sel = np.flatnonzero((fr >= fc) & (fc >= 0))
+        key = fc[self.sel] * nf + fr[self.sel]
+        uk, self.pos = np.unique(key, return_inverse=True)
+        self.nnz = len(uk)
+        self.M = cvxopt.spmatrix(cvxopt.matrix(np.ones(self.nnz)), cvxopt.matrix(uk % nf), cvxopt.matrix(uk // nf),
+                                 (nf, nf))
+        self.F = cvxopt.cholmod.symbolic(self.M)
+
+    def factor_solve(self, data: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Solve K_ff x = b for the entries ``data`` (in :func:`_entry_dofs` order); b (n_free, k)."""
+        import cvxopt
+        import cvxopt.cholmod
+
+        self.M.V = cvxopt.matrix(np.bincount(self.pos, weights=data[self.sel], minlength=self.nnz))
+        try:
+            cvxopt.cholmod.numeric(self.M, self.F)
+        except ArithmeticError:
+            raise EvaluationError("shell model is a mechanism (stiffness not positive definite); check supports and joints") from None
+        B = cvxopt.matrix(np.ascontiguousarray(b, dtype=float))
+        cvxopt.cholmod.solve(self.F, B)
+        return np.array(B).reshape(b.shape)
+
+
+def _entry_dofs(model: "ShellModel") -> tuple[np.ndarray, np.ndarray]:
+    """Global (row, col) of every stiffness entry: the elements' 24 × 24 (row-major), then
+    per spring k the blocks (a, a), (b, b), (a, b), (b, a) of its 6 DOFs."""
+    dofs = model.element_dofs()
+    rows = [np.repeat(dofs, 24, axis=1).reshape(-1)]
+    cols = [np.tile(dofs, (1, 24)).reshape(-1)]
+    if model.springs is not None and len(model.springs):
+        s = np.asarray(model.springs, int)
+        a = (s[:, 0:1] * DOF + np.arange(DOF)).ravel()
+        b = (s[:, 1:2] * DOF + np.arange(DOF)).ravel()
+        rows += [a, b, a, b]
+        cols += [a, b, b, a]
+    return np.concatenate(rows), np.concatenate(cols)
+
+
+_PATTERNS: dict[bytes, _Pattern] = {}
+
+
+def _pattern(model: "ShellModel") -> _Pattern:
+    import hashlib
+
+    h = hashlib.blake2b(digest_size=16)
+    for arr in (np.asarray(model.quads, np.int64), model.fixed,
+                np.asarray(model.springs if model.springs is not None else np.zeros((0, 2)), np.int64)):
+        h.update(str(arr.shape).encode())
+        h.update(np.ascontiguousarray(arr).tobytes())
+    h.update(str(len(model.nodes)).encode())
+    key = h.digest()
+    pat = _PATTERNS.pop(key, None)
+    if pat is None:
+        pat = _Pattern(model)
+    _PATTERNS[key] = pat  # most recent last
+    while len(_PATTERNS) > 8:
+        _PATTERNS.pop(next(iter(_PATTERNS)))
+    return pat
+
+
 def solve(model: ShellModel) -> ShellSolution:
     """Linear static solution of ``model`` (sparse Cholesky)."""
     return solve_cases(model, {"case": {}})["case"]
@@ -214,6 +303,65 @@ def solve_cases(model: ShellModel, cases: dict[str, dict], self_weight: bool | N
     Returns:
         name → :class:`ShellSolution`.
     """
+    import dataclasses
+
+    try:
+        import cvxopt  # noqa: F401
+    except ImportError:  # pragma: no cover - cvxopt is a dependency
+        return _solve_cases_scipy(model, cases, self_weight)
+    ke = model.element_stiffness()
+    data = ke.reshape(-1)
+    k = None
+    if model.springs is not None and len(model.springs):
+        k = np.asarray(model.spring_stiffness, float).reshape(-1)
+        data = np.concatenate([data, k, k, -k, -k])
+    pat = _pattern(model)
+    xyz = model.nodes[model.quads]
+    geometry = mitc4.shape_area_weights(xyz)
+    names = list(cases)
+    F = np.empty((model.n_dof, len(names)))
+    for c, name in enumerate(names):
+        over = dict(cases[name]) | ({} if self_weight is None else {"self_weight": self_weight})
+        m = dataclasses.replace(model, **over) if over else model
+        F[:, c] = m.load_vector(geometry)
+    U = np.zeros_like(F)
+    U[pat.free] = pat.factor_solve(data, F[pat.free]).reshape(len(pat.free), len(names))
+    if not np.all(np.isfinite(U)):
+        raise EvaluationError("shell solution is not finite; the model is unstable (check supports and joints)")
+    # K·u from the element matrices (and springs): the reactions at the held DOFs
+    dofs = model.element_dofs()
+    Ue = U[dofs]  # (m, 24, cases)
+    KU = np.stack([np.bincount(dofs.reshape(-1), weights=(ke @ Ue[:, :, c : c + 1]).reshape(-1), minlength=model.n_dof)
+                   for c in range(len(names))], axis=1)
+    if k is not None:
+        s = np.asarray(model.springs, int)
+        a = (s[:, 0:1] * DOF + np.arange(DOF)).ravel()
+        b = (s[:, 1:2] * DOF + np.arange(DOF)).ravel()
+        d = k[:, None] * (U[a] - U[b])
+        np.add.at(KU, a, d)
+        np.add.at(KU, b, -d)
+    NM = np.einsum("mkj,mjc->mkc", mitc4.centre_operator(xyz, model.E, model.nu, model.t, bending=model.bending,
+                                                          membrane=mitc4._membrane_kind(model.membrane, model.incompatible)),
+                   Ue)
+    vm = mitc4.surface_von_mises(NM[:, :3], NM[:, 3:], model.t)  # (m, cases)
+    mass = float(np.sum(geometry[1] * model.t * model.rho))
+    fixed = model.fixed.reshape(-1)
+    out = {}
+    for c, name in enumerate(names):
+        out[name] = ShellSolution(
+            displacements=U[:, c].reshape(-1, DOF).copy(),
+            reactions=np.where(fixed, KU[:, c] - F[:, c], 0.0).reshape(-1, DOF),
+            von_mises=vm[:, c].copy(),
+            utilisation=vm[:, c] / model.yield_strength,
+            mass=mass,
+            load_total=F[:, c].reshape(-1, DOF)[:, :3].sum(axis=0),
+            extra={"N": NM[:, :3, c].copy(), "M": NM[:, 3:, c].copy()},
+        )
+    return out
+
+
+def _solve_cases_scipy(model: ShellModel, cases: dict[str, dict], self_weight: bool | None = None) -> dict[str, ShellSolution]:
+    """:func:`solve_cases` without cvxopt: SuperLU on the assembled matrix (slower)."""
     import dataclasses
 
     K = model.stiffness_matrix()
