@@ -68,8 +68,24 @@ def inputs_for(scene_path: str, stock: str | None = None, seed: int = 0):
         inp.classifications  # noqa: B018 - classify now, once
         _surface_of(inp.scene)
         surface_query(inp.scene)
+        _warm_formfinding(inp)
         hit = _CACHE[key] = (inp, deflection_limit(inp.scene))
     return hit
+
+
+def _warm_formfinding(inp) -> None:
+    """Form-find the scene's default layout for a few iterations, so that form-finding's
+    compiled kernels are compiled (cold cache: ~13 s) or loaded before any candidate's time
+    budget runs: else a worker's first candidate would stop short of its form, and differ
+    from the same genome evaluated later."""
+    from twin.errors import TwinError
+    from twin.records import GroupingParams
+
+    try:
+        _, graph = inp.layout(GroupingParams())
+        form_find_graph(graph, inp.scene, mode="fast", max_iter=10)
+    except TwinError:  # a stock that cannot fill the default layout: the first candidate compiles
+        pass
 
 
 def run_candidate(inputs, params, formfind_seconds: float = 5.0):
