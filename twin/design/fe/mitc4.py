@@ -198,27 +198,33 @@ def stiffness(xyz: np.ndarray, E: np.ndarray, nu: np.ndarray, t: np.ndarray, inc
         raise ValueError(f"bending must be 'mitc4' or 'dkq', got {bending!r}")
     tying = [_covariant_shear_rows(xl, *p) for p in ((0.0, -1.0), (0.0, 1.0), (-1.0, 0.0), (1.0, 0.0))] if dkq_T is None else None
     m = xyz.shape[0]
-    K = np.zeros((m, 24, 24))
+    # all strain rows of all Gauss points stacked, B (m, r, 24) and weighted D·B, so that
+    # K = Bᵀ·(w D B) is one batched product (few large temporaries instead of many)
+    Brows, DBrows, Bmem, DBinc = [], [], [], []
     if incompatible:
         _, dn0 = _shape(0.0, 0.0)
         J0 = _jacobians(xl, dn0)
         det0 = J0[:, 0, 0] * J0[:, 1, 1] - J0[:, 0, 1] * J0[:, 1, 0]
         J0inv = np.linalg.inv(J0)
-        Kua = np.zeros((m, 24, 4))
         Kaa = np.zeros((m, 4, 4))
     for xi, eta in GAUSS:
         Bm, Bd, Bb, detJ, Jinv = _b_matrices(xl, xi, eta)
         w = detJ[:, None, None]
         if gq is not None:
             Bm = gq12.membrane_b(np.einsum("mia,an->min", Jinv, _shape(xi, eta)[1]), Jinv, gq, xi, eta)
+        Brows.append(Bm)
+        DBrows.append(w * (Dm @ Bm))
         if dkq_T is None:
             Bs = _shear_b(xl, xi, eta, Jinv, tying)
-            K += w * (_bt(Bm) @ (Dm @ Bm) + _bt(Bb) @ (Db @ Bb) + _bt(Bs) @ (Ds @ Bs))
+            Brows.append(Bs)
+            DBrows.append(w * (Ds @ Bs))
         else:
             Bb = dkq.bending_b(xl, Jinv, xi, eta, dkq_T)
-            K += w * (_bt(Bm) @ (Dm @ Bm) + _bt(Bb) @ (Db @ Bb))
+        Brows.append(Bb)
+        DBrows.append(w * (Db @ Bb))
         if gq is None:
-            K += (w[:, :, 0] * ktt[:, None])[:, :, None] * (Bd[:, :, None] * Bd[:, None, :])
+            Brows.append(Bd[:, None, :])
+            DBrows.append((w[:, :, 0] * ktt[:, None])[:, :, None] * Bd[:, None, :])
         if incompatible:
             # modes (a_u1, a_u2, a_v1, a_v2): ∂(1−ξ²)/∂ξ = −2ξ, ∂(1−η²)/∂η = −2η; Cartesian
             # derivatives J0⁻¹·(natural) scaled by det J0 / det J (Taylor's QM6)
@@ -229,13 +235,23 @@ def stiffness(xyz: np.ndarray, E: np.ndarray, nu: np.ndarray, t: np.ndarray, inc
             Bi[:, 1, 2:4] = d[:, 1]
             Bi[:, 2, 0:2] = d[:, 1]
             Bi[:, 2, 2:4] = d[:, 0]
-            DBi = Dm @ Bi
-            Kua += w * (_bt(Bm) @ DBi)
-            Kaa += w * (_bt(Bi) @ DBi)
+            DBi = w * (Dm @ Bi)
+            Bmem.append(Bm)
+            DBinc.append(DBi)
+            Kaa += _bt(Bi) @ DBi
+    B = _to_global(np.concatenate(Brows, axis=1), R)
+    K = _bt(B) @ _to_global(np.concatenate(DBrows, axis=1), R)
     if incompatible:
+        Kua = _bt(_to_global(np.concatenate(Bmem, axis=1), R)) @ np.concatenate(DBinc, axis=1)  # (m, 24, 4)
         K -= Kua @ np.linalg.solve(Kaa, _bt(Kua))
-    T = _transform(R)
-    return _bt(T) @ K @ T
+    return K
+
+
+def _to_global(B: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """Rows over local element DOFs (m, r, 24) → rows over global DOFs: B · T, T the
+    block-diagonal (8 blocks of R)."""
+    m, r, _ = B.shape
+    return (B.reshape(m, r * 8, 3) @ R).reshape(m, r, 24)
 
 
 def _membrane_kind(membrane: str | None, incompatible: bool) -> str:

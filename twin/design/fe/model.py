@@ -214,33 +214,77 @@ class _Pattern:
     free-free stiffness (CSC order), and the CHOLMOD matrix and symbolic factor of that
     pattern.  Depends on the mesh topology, supports and springs only, so it is cached:
     repeated analyses of one mesh (load cases, thickness/material changes, sensitivity
-    studies) skip the index work and the ordering."""
+    studies) skip the index work and the ordering.
+
+    Built on node pairs rather than DOF pairs (36× fewer to sort): the distinct node pairs
+    (I ≥ J) sorted by (J, I) give each 6 × 6 block its place in column-major order
+    without sorting the entries themselves.
+    """
 
     def __init__(self, model: "ShellModel"):
         import cvxopt
         import cvxopt.cholmod
 
+        n = len(model.nodes)
+        q = model.quads
+        m = len(q)
+        # element entries are (e, a, b, r, c) row-major over the 24 × 24; node pairs (a, b)
+        Ia = np.repeat(q, 4, axis=1)  # (m, 16): row node of pair (a, b) = a*4 + b
+        Ib = np.tile(q, (1, 4))
+        spr = np.asarray(model.springs, np.int64).reshape(-1, 2) if model.springs is not None else np.zeros((0, 2), np.int64)
+        sa, sb = spr[:, 0], spr[:, 1]
+        # spring blocks (a, a), (b, b), (a, b), (b, a): their row/col nodes
+        Sr = np.concatenate([sa, sb, sa, sb])
+        Sc = np.concatenate([sa, sb, sb, sa])
+        rn = np.concatenate([Ia.ravel(), Sr])
+        cn = np.concatenate([Ib.ravel(), Sc])
+        low = rn >= cn
+        key = cn * n + rn
+        uk, inv = np.unique(key[low], return_inverse=True)
+        pI, pJ = uk % n, uk // n  # distinct lower node pairs, sorted by (J, I)
+        npair = len(uk)
+        # column-major position of (pair u, r, c) among all candidates: pairs of column node
+        # J start at s_J (g_J of them); position = 36·s_J + c·6·g_J + 6·(u − s_J) + r
+        g = np.bincount(pJ, minlength=n)
+        start = np.concatenate([[0], np.cumsum(g)[:-1]])
+        sJ, gJ = start[pJ], g[pJ]
+        r = np.arange(6)
+        pos = (36 * sJ[:, None, None] + 6 * gJ[:, None, None] * r[None, None, :]
+               + 6 * (np.arange(npair) - sJ)[:, None, None] + r[None, :, None]).reshape(-1)  # (pair, r, c)
+        rowdof = ((6 * pI)[:, None, None] + r[None, :, None] + 0 * r[None, None, :]).reshape(-1)
+        coldof = ((6 * pJ)[:, None, None] + r[None, None, :] + 0 * r[None, :, None]).reshape(-1)
         fixed = model.fixed.reshape(-1)
+        keep = ~fixed[rowdof] & ~fixed[coldof] & (rowdof >= coldof)
+        kept_csc = np.zeros(36 * npair, bool)
+        kept_csc[pos] = keep
+        self.nnz = int(np.count_nonzero(kept_csc))
+        slot = np.cumsum(kept_csc)[pos] - 1  # candidate → CSC slot (where kept)
+        slot[~keep] = self.nnz  # a dummy slot past the end
+        # element entries → slots: gather per node pair, then (e, a, b, r, c) → (e, a, r, b, c)
+        pair_of = np.full(len(key), npair, np.int64)  # upper pairs → the all-dummy row
+        pair_of[low] = inv.reshape(-1)
+        slot36 = np.vstack([slot.reshape(npair, 36), np.full((1, 36), self.nnz)])
+        slot_e = slot36[pair_of[: 16 * m]].reshape(m, 4, 4, 6, 6).transpose(0, 1, 3, 2, 4).reshape(-1)
+        # springs: diagonal entries r == c of their four blocks, (block, spring, d)
+        slot_s = slot36[pair_of[16 * m:]][:, 7 * r].reshape(-1)
+        self.slots = np.concatenate([slot_e, slot_s])
         self.free = np.flatnonzero(~fixed)
-        nf = len(self.free)
         fidx = np.full(model.n_dof, -1, np.int64)
-        fidx[self.free] = np.arange(nf)
-        rows, cols = _entry_dofs(model)
-        fr, fc = fidx[rows], fidx[cols]
-        self.sel = np.flatnonzero((fr >= fc) & (fc >= 0))
-        key = fc[self.sel] * nf + fr[self.sel]
-        uk, self.pos = np.unique(key, return_inverse=True)
-        self.nnz = len(uk)
-        self.M = cvxopt.spmatrix(cvxopt.matrix(np.ones(self.nnz)), cvxopt.matrix(uk % nf), cvxopt.matrix(uk // nf),
-                                 (nf, nf))
+        fidx[self.free] = np.arange(len(self.free))
+        rows = np.empty(self.nnz, np.int64)
+        cols = np.empty(self.nnz, np.int64)
+        rows[slot[keep]] = fidx[rowdof[keep]]
+        cols[slot[keep]] = fidx[coldof[keep]]
+        nf = len(self.free)
+        self.M = cvxopt.spmatrix(cvxopt.matrix(np.ones(self.nnz)), cvxopt.matrix(rows), cvxopt.matrix(cols), (nf, nf))
         self.F = cvxopt.cholmod.symbolic(self.M)
 
     def factor_solve(self, data: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """Solve K_ff x = b for the entries ``data`` (in :func:`_entry_dofs` order); b (n_free, k)."""
+        """Solve K_ff x = b for the entries ``data`` (in :func:`_entry_data` order); b (n_free, k)."""
         import cvxopt
         import cvxopt.cholmod
 
-        self.M.V = cvxopt.matrix(np.bincount(self.pos, weights=data[self.sel], minlength=self.nnz))
+        self.M.V = cvxopt.matrix(np.bincount(self.slots, weights=data, minlength=self.nnz + 1)[: self.nnz])
         try:
             cvxopt.cholmod.numeric(self.M, self.F)
         except ArithmeticError:
@@ -250,19 +294,13 @@ class _Pattern:
         return np.array(B).reshape(b.shape)
 
 
-def _entry_dofs(model: "ShellModel") -> tuple[np.ndarray, np.ndarray]:
-    """Global (row, col) of every stiffness entry: the elements' 24 × 24 (row-major), then
-    per spring k the blocks (a, a), (b, b), (a, b), (b, a) of its 6 DOFs."""
-    dofs = model.element_dofs()
-    rows = [np.repeat(dofs, 24, axis=1).reshape(-1)]
-    cols = [np.tile(dofs, (1, 24)).reshape(-1)]
-    if model.springs is not None and len(model.springs):
-        s = np.asarray(model.springs, int)
-        a = (s[:, 0:1] * DOF + np.arange(DOF)).ravel()
-        b = (s[:, 1:2] * DOF + np.arange(DOF)).ravel()
-        rows += [a, b, a, b]
-        cols += [a, b, b, a]
-    return np.concatenate(rows), np.concatenate(cols)
+def _entry_data(ke: np.ndarray, spring_stiffness: np.ndarray | None) -> np.ndarray:
+    """Stiffness entries in :class:`_Pattern` order: the elements' (m, 24, 24) row-major,
+    then per block (a, a), (b, b), (a, b), (b, a) the springs' 6 diagonal values (k, 6)."""
+    if spring_stiffness is None or not len(spring_stiffness):
+        return ke.reshape(-1)
+    k = np.asarray(spring_stiffness, float).reshape(-1)
+    return np.concatenate([ke.reshape(-1), k, k, -k, -k])
 
 
 _PATTERNS: dict[bytes, _Pattern] = {}
@@ -310,11 +348,8 @@ def solve_cases(model: ShellModel, cases: dict[str, dict], self_weight: bool | N
     except ImportError:  # pragma: no cover - cvxopt is a dependency
         return _solve_cases_scipy(model, cases, self_weight)
     ke = model.element_stiffness()
-    data = ke.reshape(-1)
-    k = None
-    if model.springs is not None and len(model.springs):
-        k = np.asarray(model.spring_stiffness, float).reshape(-1)
-        data = np.concatenate([data, k, k, -k, -k])
+    has_springs = model.springs is not None and len(model.springs)
+    data = _entry_data(ke, model.spring_stiffness if has_springs else None)
     pat = _pattern(model)
     xyz = model.nodes[model.quads]
     geometry = mitc4.shape_area_weights(xyz)
@@ -333,7 +368,8 @@ def solve_cases(model: ShellModel, cases: dict[str, dict], self_weight: bool | N
     Ue = U[dofs]  # (m, 24, cases)
     KU = np.stack([np.bincount(dofs.reshape(-1), weights=(ke @ Ue[:, :, c : c + 1]).reshape(-1), minlength=model.n_dof)
                    for c in range(len(names))], axis=1)
-    if k is not None:
+    if has_springs:
+        k = np.asarray(model.spring_stiffness, float).reshape(-1)
         s = np.asarray(model.springs, int)
         a = (s[:, 0:1] * DOF + np.arange(DOF)).ravel()
         b = (s[:, 1:2] * DOF + np.arange(DOF)).ravel()
