@@ -139,6 +139,35 @@ def _split_face(corners: np.ndarray) -> list[np.ndarray]:
     return quads
 
 
+def _split_faces(V: np.ndarray, faces) -> tuple[np.ndarray, np.ndarray]:
+    """All faces split by :func:`_split_face`: quads (q, 4, 3) and the face of each (q,),
+    in face order.  Triangles and quadrilaterals (no T-junction test below 5 corners) are
+    split all at once."""
+    k = np.fromiter((len(f) for f in faces), int, len(faces))
+    parts, owner, rank = [], [], []
+    for kk in (3, 4):
+        sel = np.flatnonzero(k == kk)
+        if len(sel) == 0:
+            continue
+        C = V[np.array([faces[f] for f in sel], dtype=int)]  # (n, kk, 3)
+        c = C.mean(axis=1, keepdims=True)
+        mid = 0.5 * (C + np.roll(C, -1, axis=1))  # mid[j] on edge j → j+1
+        Q = np.stack([C, mid, np.broadcast_to(c, C.shape), np.roll(mid, 1, axis=1)], axis=2)  # (n, kk, 4, 3)
+        parts.append(Q.reshape(-1, 4, 3))
+        owner.append(np.repeat(sel, kk))
+        rank.append(np.tile(np.arange(kk), len(sel)))
+    for f in np.flatnonzero(k > 4):
+        qs = _split_face(V[list(faces[f])])
+        parts.append(np.array(qs))
+        owner.append(np.full(len(qs), f))
+        rank.append(np.arange(len(qs)))
+    if np.any(k < 3):
+        raise EvaluationError(f"structure: face {int(np.flatnonzero(k < 3)[0])} has fewer than 3 vertices")
+    owner_a, rank_a = np.concatenate(owner), np.concatenate(rank)
+    order = np.lexsort((rank_a, owner_a))
+    return np.concatenate(parts)[order], owner_a[order]
+
+
 def build_shell(vertices: np.ndarray, faces: Sequence[Sequence[int]], face_piece: Sequence[int],
                 piece_metal: Sequence[str], piece_thickness: Sequence[float], anchors: Sequence[int],
                 refine: int = 2, joint: BoltJoint = BoltJoint(), incompatible: bool = True,
@@ -160,18 +189,10 @@ def build_shell(vertices: np.ndarray, faces: Sequence[Sequence[int]], face_piece
     if len(faces) == 0:
         raise EvaluationError("structure: the mesh has no faces")
     scale = max(float(np.ptp(V, axis=0).max()), 1e-6)
-    quads_xyz, elem_face, elem_piece = [], [], []
     from twin.design.fe.mesh import refine_quads
 
-    for f, face in enumerate(faces):
-        corners = V[list(face)]
-        for q in _split_face(corners):
-            quads_xyz.append(q)
-            elem_face.append(f)
-            elem_piece.append(face_piece[f])
-    quads_xyz = np.array(quads_xyz)
-    elem_piece = np.array(elem_piece)
-    elem_face = np.array(elem_face)
+    quads_xyz, elem_face = _split_faces(V, faces)
+    elem_piece = face_piece[elem_face]
     # merge nodes within a piece, never across pieces: one lexicographic unique over
     # (piece, rounded position); the nodes come out grouped by piece
     pts = quads_xyz.reshape(-1, 3)
@@ -223,8 +244,8 @@ def build_shell(vertices: np.ndarray, faces: Sequence[Sequence[int]], face_piece
     pairs = _on_joint_edges(pairs, nodes, node_piece, V, faces, face_piece, tol)
     fixed = np.zeros((len(nodes), DOF), bool)
     anchor_set = {int(a) for a in anchors}
-    for a in anchor_set:
-        fixed[np.flatnonzero(np.linalg.norm(nodes - V[a], axis=1) <= tol)] = True
+    for hits in tree.query_ball_point(V[sorted(anchor_set)], tol) if anchor_set else []:
+        fixed[hits] = True
     # a face edge between two support vertices sits on the support rail along its length
     for face in faces:
         for a, b in zip(face, tuple(face[1:]) + tuple(face[:1])):
@@ -256,21 +277,26 @@ def _on_joint_edges(pairs, nodes, node_piece, V, faces, face_piece, tol) -> np.n
         for i in range(len(ps)):
             for j in range(i + 1, len(ps)):
                 by_pieces.setdefault((ps[i], ps[j]), []).append(e)
+    if not by_pieces:
+        return pairs[:0]
+    # join each node pair with the edges its two pieces share (sorted by piece-pair key)
+    P = int(max(node_piece.max(), max(max(k) for k in by_pieces))) + 1
+    ekey = np.array([a * P + b for (a, b), es in by_pieces.items() for _ in es], dtype=np.int64)
+    eab = np.array([e for es in by_pieces.values() for e in es], dtype=int).reshape(-1, 2)
+    o = np.argsort(ekey, kind="stable")
+    ekey, eab = ekey[o], eab[o]
     pp = np.sort(np.column_stack([node_piece[pairs[:, 0]], node_piece[pairs[:, 1]]]), axis=1)
-    keep = np.zeros(len(pairs), bool)
-    order = np.lexsort((pp[:, 1], pp[:, 0]))
-    bounds = np.flatnonzero(np.any(np.diff(pp[order], axis=0) != 0, axis=1)) + 1
-    for grp in np.split(order, bounds):
-        edges = by_pieces.get((int(pp[grp[0], 0]), int(pp[grp[0], 1])))
-        if not edges:
-            continue  # the two pieces share no edge: a corner contact
-        P = nodes[pairs[grp, 0]]
-        A = V[[e[0] for e in edges]]
-        D = V[[e[1] for e in edges]] - A  # (k, 3)
-        s = np.clip(np.einsum("pkd,kd->pk", P[:, None, :] - A[None], D) / np.maximum(np.einsum("kd,kd->k", D, D), 1e-300),
-                    0.0, 1.0)
-        dist = np.linalg.norm(P[:, None, :] - (A[None] + s[:, :, None] * D[None]), axis=2)
-        keep[grp] = (dist <= tol).any(axis=1)
+    pkey = pp[:, 0].astype(np.int64) * P + pp[:, 1]
+    lo = np.searchsorted(ekey, pkey, "left")
+    cnt = np.searchsorted(ekey, pkey, "right") - lo
+    ip = np.repeat(np.arange(len(pairs)), cnt)
+    ie = lo[ip] + (np.arange(len(ip)) - np.repeat(np.cumsum(cnt) - cnt, cnt))
+    Pn = nodes[pairs[ip, 0]]
+    A = V[eab[ie, 0]]
+    D = V[eab[ie, 1]] - A
+    s = np.clip(np.einsum("kd,kd->k", Pn - A, D) / np.maximum(np.einsum("kd,kd->k", D, D), 1e-300), 0.0, 1.0)
+    hit = np.linalg.norm(Pn - (A + s[:, None] * D), axis=1) <= tol
+    keep = np.bincount(ip[hit], minlength=len(pairs)) > 0
     return pairs[keep]
 
 

@@ -72,7 +72,7 @@ def element_frames(xyz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def _jacobians(xl: np.ndarray, dn: np.ndarray) -> np.ndarray:
     """Jacobians J[m] = [[x,ξ, y,ξ], [x,η, y,η]] for natural derivatives dn (2, 4)."""
-    return np.einsum("an,mni->mai", dn, xl)
+    return dn @ xl
 
 
 def _constitutive(E, nu, t):
