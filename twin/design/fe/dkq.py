@@ -58,10 +58,10 @@ def _beta_nodes(xl: np.ndarray) -> np.ndarray:
         C, S = e[:, 0] / L, e[:, 1] / L
         s = np.stack([C, S], axis=1)  # tangent (m, 2)
         n = np.stack([-S, C], axis=1)  # normal
-        bs_i = np.einsum("md,mdj->mj", s, T[:, i])  # β_s at the corners (m, 24)
-        bs_j = np.einsum("md,mdj->mj", s, T[:, j])
-        bn_i = np.einsum("md,mdj->mj", n, T[:, i])
-        bn_j = np.einsum("md,mdj->mj", n, T[:, j])
+        sn = np.stack([s, n], axis=1)  # (m, 2, 2): rows tangent, normal
+        bi = sn @ T[:, i]  # (β_s, β_n) at the corners (m, 2, 24)
+        bj = sn @ T[:, j]
+        bs_i, bn_i, bs_j, bn_j = bi[:, 0], bi[:, 1], bj[:, 0], bj[:, 1]
         bs_k = -0.25 * (bs_i + bs_j)
         bs_k[:, 6 * j + 2] += -1.5 / L
         bs_k[:, 6 * i + 2] += 1.5 / L
@@ -80,11 +80,13 @@ def bending_b(xl: np.ndarray, Jinv: np.ndarray, xi: float, eta: float, T: np.nda
     """
     if T is None:
         T = _beta_nodes(xl)
-    dN = np.einsum("mia,an->min", Jinv, _serendipity_derivatives(xi, eta))  # (m, 2, 8)
+    dN = Jinv @ _serendipity_derivatives(xi, eta)  # (m, 2, 8)
     bx = T[:, :, 0, :]  # (m, 8, 24)
     by = T[:, :, 1, :]
     B = np.empty((xl.shape[0], 3, 24))
-    B[:, 0] = np.einsum("mn,mnj->mj", dN[:, 0], bx)
-    B[:, 1] = np.einsum("mn,mnj->mj", dN[:, 1], by)
-    B[:, 2] = np.einsum("mn,mnj->mj", dN[:, 1], bx) + np.einsum("mn,mnj->mj", dN[:, 0], by)
+    X = dN @ bx  # (m, 2, 24): ∂βx/∂x, ∂βx/∂y
+    Y = dN @ by
+    B[:, 0] = X[:, 0]
+    B[:, 1] = Y[:, 1]
+    B[:, 2] = X[:, 1] + Y[:, 0]
     return B

@@ -62,8 +62,8 @@ def membrane_b(dN: np.ndarray, Jinv: np.ndarray, ab: tuple[np.ndarray, np.ndarra
         ab: :func:`drill_coefficients`.
     """
     a, b = ab
-    du = np.einsum("mia,man->min", Jinv, _drill_natural(b, xi, eta))  # (m, 2, 4): Nu,x Nu,y
-    dv = -np.einsum("mia,man->min", Jinv, _drill_natural(a, xi, eta))  # Nv,x Nv,y
+    du = Jinv @ _drill_natural(b, xi, eta)  # (m, 2, 4): Nu,x Nu,y
+    dv = -(Jinv @ _drill_natural(a, xi, eta))  # Nv,x Nv,y
     m = dN.shape[0]
     B = np.zeros((m, 3, 4, 6))
     B[:, 0, :, 0] = dN[:, 0]

@@ -66,7 +66,7 @@ def element_frames(xyz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     g3 = np.cross(g1, g2)
     R = np.stack([g1, g2, g3], axis=1)
     c = xyz.mean(axis=1, keepdims=True)
-    xl = np.einsum("mij,mnj->mni", R[:, :2], xyz - c)
+    xl = (xyz - c) @ np.swapaxes(R[:, :2], 1, 2)
     return R, xl
 
 
@@ -98,7 +98,7 @@ def _b_matrices(xl: np.ndarray, xi: float, eta: float):
     J = _jacobians(xl, dn)
     detJ = J[:, 0, 0] * J[:, 1, 1] - J[:, 0, 1] * J[:, 1, 0]
     Jinv = np.linalg.inv(J)
-    dN = np.einsum("mia,an->min", Jinv, dn)  # (m, 2, 4): ∂N/∂x, ∂N/∂y
+    dN = Jinv @ dn  # (m, 2, 4): ∂N/∂x, ∂N/∂y
     Nx, Ny = dN[:, 0], dN[:, 1]
     Bm = np.zeros((m, 3, 24))
     Bd = np.zeros((m, 24))
@@ -142,7 +142,7 @@ def _shear_b(xl: np.ndarray, xi: float, eta: float, Jinv: np.ndarray, tying) -> 
     g_xi = 0.5 * (1 - eta) * A[:, 0] + 0.5 * (1 + eta) * C[:, 0]
     g_eta = 0.5 * (1 - xi) * B_[:, 1] + 0.5 * (1 + xi) * D[:, 1]
     cov = np.stack([g_xi, g_eta], axis=1)  # (m, 2, 24)
-    return np.einsum("mia,man->min", Jinv, cov)
+    return Jinv @ cov
 
 
 def _transform(R: np.ndarray) -> np.ndarray:
@@ -211,7 +211,7 @@ def stiffness(xyz: np.ndarray, E: np.ndarray, nu: np.ndarray, t: np.ndarray, inc
         Bm, Bd, Bb, detJ, Jinv = _b_matrices(xl, xi, eta)
         w = detJ[:, None, None]
         if gq is not None:
-            Bm = gq12.membrane_b(np.einsum("mia,an->min", Jinv, _shape(xi, eta)[1]), Jinv, gq, xi, eta)
+            Bm = gq12.membrane_b(Jinv @ _shape(xi, eta)[1], Jinv, gq, xi, eta)
         Brows.append(Bm)
         DBrows.append(w * (Dm @ Bm))
         if dkq_T is None:
@@ -229,7 +229,7 @@ def stiffness(xyz: np.ndarray, E: np.ndarray, nu: np.ndarray, t: np.ndarray, inc
             # modes (a_u1, a_u2, a_v1, a_v2): ∂(1−ξ²)/∂ξ = −2ξ, ∂(1−η²)/∂η = −2η; Cartesian
             # derivatives J0⁻¹·(natural) scaled by det J0 / det J (Taylor's QM6)
             nat = np.array([[-2.0 * xi, 0.0], [0.0, -2.0 * eta]])  # rows: ∂/∂ξ, ∂/∂η; cols: mode
-            d = np.einsum("mia,ak->mik", J0inv, nat) * (det0 / detJ)[:, None, None]  # (m, 2, 2): ∂/∂x, ∂/∂y
+            d = (J0inv @ nat) * (det0 / detJ)[:, None, None]  # (m, 2, 2): ∂/∂x, ∂/∂y
             Bi = np.zeros((m, 3, 4))
             Bi[:, 0, 0:2] = d[:, 0]
             Bi[:, 1, 2:4] = d[:, 1]
@@ -297,9 +297,9 @@ def centre_operator(xyz: np.ndarray, E, nu, t, bending: str = "mitc4", membrane:
         from twin.design.fe import gq12
 
         _, dn0 = _shape(0.0, 0.0)
-        Bm = gq12.membrane_b(np.einsum("mia,an->min", Jinv0, dn0), Jinv0, gq12.drill_coefficients(xl), 0.0, 0.0)
+        Bm = gq12.membrane_b(Jinv0 @ dn0, Jinv0, gq12.drill_coefficients(xl), 0.0, 0.0)
     S = np.concatenate([Dm @ Bm, Db @ Bb], axis=1)  # local DOFs
-    return np.einsum("mkbj,mji->mkbi", S.reshape(-1, 6, 8, 3), R).reshape(-1, 6, 24)  # · T (block-diagonal R)
+    return _to_global(S, R)
 
 
 def surface_von_mises(N: np.ndarray, M: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -324,6 +324,6 @@ def centre_stresses(xyz: np.ndarray, u_elem: np.ndarray, E, nu, t, bending: str 
         dict with ``N`` (m, 3) membrane forces (N/m), ``M`` (m, 3) moments (N·m/m),
         ``von_mises`` (m,) the larger surface von Mises stress (Pa).
     """
-    NM = np.einsum("mkj,mj->mk", centre_operator(xyz, E, nu, t, bending, membrane), u_elem)
+    NM = (centre_operator(xyz, E, nu, t, bending, membrane) @ u_elem[:, :, None])[:, :, 0]
     N, M = NM[:, :3], NM[:, 3:]
     return {"N": N, "M": M, "von_mises": surface_von_mises(N, M, t)}

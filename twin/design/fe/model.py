@@ -366,7 +366,8 @@ def solve_cases(model: ShellModel, cases: dict[str, dict], self_weight: bool | N
     # K·u from the element matrices (and springs): the reactions at the held DOFs
     dofs = model.element_dofs()
     Ue = U[dofs]  # (m, 24, cases)
-    KU = np.stack([np.bincount(dofs.reshape(-1), weights=(ke @ Ue[:, :, c : c + 1]).reshape(-1), minlength=model.n_dof)
+    KUe = ke @ Ue  # (m, 24, cases)
+    KU = np.stack([np.bincount(dofs.reshape(-1), weights=KUe[:, :, c].reshape(-1), minlength=model.n_dof)
                    for c in range(len(names))], axis=1)
     if has_springs:
         k = np.asarray(model.spring_stiffness, float).reshape(-1)
@@ -376,9 +377,8 @@ def solve_cases(model: ShellModel, cases: dict[str, dict], self_weight: bool | N
         d = k[:, None] * (U[a] - U[b])
         np.add.at(KU, a, d)
         np.add.at(KU, b, -d)
-    NM = np.einsum("mkj,mjc->mkc", mitc4.centre_operator(xyz, model.E, model.nu, model.t, bending=model.bending,
-                                                          membrane=mitc4._membrane_kind(model.membrane, model.incompatible)),
-                   Ue)
+    NM = mitc4.centre_operator(xyz, model.E, model.nu, model.t, bending=model.bending,
+                               membrane=mitc4._membrane_kind(model.membrane, model.incompatible)) @ Ue  # (m, 6, cases)
     vm = mitc4.surface_von_mises(NM[:, :3], NM[:, 3:], model.t)  # (m, cases)
     mass = float(np.sum(geometry[1] * model.t * model.rho))
     fixed = model.fixed.reshape(-1)
