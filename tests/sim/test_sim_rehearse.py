@@ -136,3 +136,24 @@ def test_fold_planned_by_hand_is_noted_not_pressed():
     r = rehearse_plan(plan, media=False).pieces[0]
     assert r.verdict == "ok", r.reasons
     assert r.folds == () and any("by hand" in n for n in r.notes)
+
+
+def test_piece_whose_marks_the_nominal_placement_misses_is_laid_elsewhere():
+    """A 1.1 m long sheet at the table's centre puts its far corners beyond the arm from the robot's
+    foot: the twin lays it elsewhere / turns it on the station (as fab's marking layout does),
+    the IK decides, and the note says where and why; the injected `unreachable` fault is still
+    caught (that piece is not moved)."""
+    from twin.records.fab import FabPlan, PiecePlan
+    from twin.sim.rehearse import parse_faults, rehearse_plan
+
+    L, W = 1.10, 0.30
+    cut = ((0.0, 0.0), (L, 0.0), (L, W), (0.0, W))
+    plan = FabPlan(pieces=(PiecePlan(piece_id="LONG", metal="aluminium", thickness=0.001, cut=cut, mark=cut,
+                                     grip=(L / 2, W / 2, 0.0)),), tooling=make_plan().tooling)
+    reh = rehearse_plan(plan, media=False)
+    pr = reh.pieces[0]
+    assert pr.verdict == "ok", pr.reasons
+    laid = [n for n in pr.notes if n.startswith("laid at")]
+    assert laid and "nominal: unreachable: mark point" in laid[0]
+    bad = rehearse_plan(plan, faults=parse_faults(["unreachable"]), media=False).pieces[0]
+    assert bad.verdict == "fail" and any(r.startswith("unreachable") for r in bad.reasons)

@@ -8,6 +8,10 @@ Per piece (a :class:`~twin.records.fab.PiecePlan`):
 2. **mark** — every marking point is reached with the centre-punch TCP pointing down (IK,
    joint limits, collisions with table and die, clearance); the marks land where the
    located pose says, so a pose error shows as marks off the planned points (tolerance 1 mm).
+   Where the nominal placement leaves a mark beyond the arm, the piece is laid elsewhere on the
+   station or turned (15° steps, a 0.1 m grid, the outline on the table; as fab's marking
+   layout does), the first placement the IK reaches every mark from winning, with a note; none:
+   the nominal placement's ``unreachable`` verdict.
 3. **cut** (manual) — the piece is replaced by its cut outline.
 4. **grip** — the suction TCP goes to the plan's grip pose (on the located piece), the
    vacuum comes on, the robot lifts 0.2 m, moves above the die and lowers: the joint
@@ -125,6 +129,43 @@ def _station_to_world(xy) -> np.ndarray:
     return np.asarray(lay.station_pos, float) + _rz(lay.station_yaw) @ np.array([xy[0], xy[1], 0.0])
 
 
+#: Robot-foot distances (m) within which a down-pointing marker reaches table height: the arm
+#: cannot fold closer than ~0.42 m (fab's poses.py, measured with this twin's IK) nor stretch far
+#: past 0.9 m; a cheap, generous filter before the IK decides.
+_MARK_RADII = (0.38, 0.95)
+
+
+def _other_placements(cut, marks, cen, yaw_0, lay) -> list:
+    """Placements ``(station spot (x, y) m, yaw rad)`` to try when the nominal one leaves a mark
+    beyond the arm: the piece turned in 15° steps at the table's centre, then moved over a 0.1 m
+    grid, nearest first; only those with the outline on the table (1.2 × 0.8 m) and every mark
+    within :data:`_MARK_RADII` of the robot's foot (at most 24)."""
+    rel = np.asarray(cut, float) - cen
+    relm = np.asarray(marks, float).reshape(-1, 2) - cen
+    Rs = _rz(lay.station_yaw)
+    out = []
+    spots = sorted(((x / 10, y / 10) for x in range(2, 11) for y in range(2, 7)),
+                   key=lambda p: math.dist(p, (0.6, 0.4)))
+    for sp in spots:
+        for k in range(24):
+            yw = yaw_0 + math.radians(15 * k)
+            if (sp, k) == ((0.6, 0.4), 0):
+                continue
+            pts = np.array([_station_to_world(sp) + _rz(yw) @ np.array([x, y, 0.0]) for x, y in rel])
+            st = (Rs.T @ (pts - np.asarray(lay.station_pos, float)).T).T
+            if st[:, 0].min() < -1e-6 or st[:, 0].max() > 1.2 + 1e-6 or st[:, 1].min() < -1e-6 \
+                    or st[:, 1].max() > 0.8 + 1e-6:
+                continue
+            pm = np.array([_station_to_world(sp) + _rz(yw) @ np.array([x, y, 0.0]) for x, y in relm]).reshape(-1, 3)
+            r = np.hypot(pm[:, 0], pm[:, 1])
+            if len(r) and (r.min() < _MARK_RADII[0] or r.max() > _MARK_RADII[1]):
+                continue
+            out.append((sp, yw))
+            if len(out) >= 24:
+                return out
+    return out
+
+
 def rehearse_piece(ctx: _Ctx, pp: PiecePlan, first: bool) -> PieceRehearsal:
     from shapely.geometry import Polygon
 
@@ -153,18 +194,61 @@ def rehearse_piece(ctx: _Ctx, pp: PiecePlan, first: bool) -> PieceRehearsal:
         return PieceRehearsal(piece_id=pp.piece_id, verdict="fail", reasons=("bad plan: cut outline is not a simple polygon",))
     cen = np.array(poly.centroid.coords[0])
     # 1. locate: truth on the table, located = truth + vision error + injected error.  The
-    # piece lies with its long axis across the robot's front (world y), where reach is best.
+    # piece lies with its long axis across the robot's front (world y), where reach is best;
+    # where that leaves a mark beyond the arm it is laid elsewhere / turned (2.).
     lay = CellLayout()
     spot = (1.10, 0.72) if (f.unreachable and first) else (0.6, 0.4)
     ev = np.linalg.eigh(np.cov((cut - cen).T))[1][:, -1]
-    yaw_t = math.pi / 2 - math.atan2(ev[1], ev[0])
-    pos_t = _station_to_world(spot) - _rz(yaw_t) @ np.array([cen[0], cen[1], 0.0])
+    yaw_0 = math.pi / 2 - math.atan2(ev[1], ev[0])
     err = ctx.rng.normal(0.0, VISION_SIGMA_M, 2)
     if f.pose_error:
         ang = ctx.rng.uniform(0, 2 * math.pi)
         err = err + f.pose_error * np.array([math.cos(ang), math.sin(ang)])
-    pos_l = pos_t + np.array([err[0], err[1], 0.0])
-    yaw_l = yaw_t + ctx.rng.normal(0.0, VISION_YAW_SIGMA_RAD)
+    dyaw = ctx.rng.normal(0.0, VISION_YAW_SIGMA_RAD)
+
+    # 2. mark, at the first placement whose marks the marker reaches
+    def try_marks(pos_t, yaw_t):
+        pos_l, yaw_l = pos_t + np.array([err[0], err[1], 0.0]), yaw_t + dyaw
+        rsn, worst = [], 0.0
+        for i, m in enumerate(pp.mark):
+            pw = pos_l + _rz(yaw_l) @ np.array([m[0], m[1], 0.0]) + [0, 0, t]
+            q, tried = None, []
+            for psi in _yaw_candidates(pw):
+                rs: list[str] = []
+                q = _reach(ctx, "ee/tcp_marker", pw, _down_quat(psi), f"mark point {i} at {np.round(pw, 3).tolist()} m",
+                           rs)
+                if q is not None and not rs:
+                    break
+                if q is not None:
+                    ctx.poses.pop()
+                tried.append(rs)
+                q = None
+            if q is None:
+                rsn.extend(min(tried, key=len))
+                break
+            worst = max(worst, float(np.linalg.norm((_rz(yaw_t).T @ (pw - pos_t))[:2] - np.asarray(m))))
+        return rsn, worst, pos_l, yaw_l
+
+    n_poses = len(ctx.poses)
+    placements = [(spot, yaw_0)] + ([] if (f.unreachable and first) else _other_placements(cut, pp.mark, cen, yaw_0, lay))
+    first_try = None
+    for k_pl, (sp, yw) in enumerate(placements):
+        pos_t = _station_to_world(sp) - _rz(yw) @ np.array([cen[0], cen[1], 0.0])
+        del ctx.poses[n_poses:]
+        mark_reasons, mark_err, pos_l, yaw_l = try_marks(pos_t, yw)
+        if first_try is None:
+            first_try = (mark_reasons, mark_err, pos_l, yaw_l, pos_t, yw)
+        if not mark_reasons:
+            yaw_t = yw
+            if k_pl:
+                notes.append(f"laid at ({sp[0]:.2f}, {sp[1]:.2f}) m on the station, turned "
+                             f"{math.degrees((yw - yaw_0 + math.pi) % (2 * math.pi) - math.pi):+.0f} deg from the "
+                             f"twin's nominal pose, so the marker reaches every mark (nominal: {first_try[0][0].split(': target')[0]})")
+            break
+    else:  # no placement reaches every mark: the nominal one's verdict
+        del ctx.poses[n_poses:]
+        mark_reasons, mark_err, pos_l, yaw_l, pos_t, yaw_t = first_try
+    reasons.extend(mark_reasons)
 
     def w_loc(xy):  # piece point -> world, as the robot believes (located pose)
         return pos_l + _rz(yaw_l) @ np.array([xy[0], xy[1], 0.0])
@@ -172,24 +256,6 @@ def rehearse_piece(ctx: _Ctx, pp: PiecePlan, first: bool) -> PieceRehearsal:
     def truth_from_world(p):  # world point -> piece frame (truth)
         return (_rz(yaw_t).T @ (np.asarray(p) - pos_t))[:2]
 
-    # 2. mark
-    mark_err = 0.0
-    for i, m in enumerate(pp.mark):
-        pw = w_loc(m) + [0, 0, t]
-        q, tried = None, []
-        for psi in _yaw_candidates(pw):
-            rs: list[str] = []
-            q = _reach(ctx, "ee/tcp_marker", pw, _down_quat(psi), f"mark point {i} at {np.round(pw, 3).tolist()} m", rs)
-            if q is not None and not rs:
-                break
-            if q is not None:
-                ctx.poses.pop()
-            tried.append(rs)
-            q = None
-        if q is None:
-            reasons.extend(min(tried, key=len))
-            break
-        mark_err = max(mark_err, float(np.linalg.norm(truth_from_world(pw) - np.asarray(m))))
     if mark_err > MARK_TOL_M:
         reasons.append(f"pose error: marks land {mark_err * 1000:.1f} mm off the planned points "
                        f"(tolerance {MARK_TOL_M * 1000:.0f} mm)")
