@@ -165,9 +165,11 @@ def to_record(res: FormResult, scene: str = "", keys: list[str] | None = None,
     folds_by_piece: dict[int, list] = {}
     from twin.design.formfind.goals import signed_fold_angle
 
-    for f in b.folds:
-        th = float(signed_fold_angle(P[[f.i]], P[[f.j]], P[[f.a]], P[[f.b]])[0])
-        folds_by_piece.setdefault(f.piece, []).append((f, th))
+    if b.folds:  # all fold angles in one call
+        fi4 = np.array([[f.i, f.j, f.a, f.b] for f in b.folds])
+        ths = signed_fold_angle(P[fi4[:, 0]], P[fi4[:, 1]], P[fi4[:, 2]], P[fi4[:, 3]]).tolist()
+        for f, th in zip(b.folds, ths):
+            folds_by_piece.setdefault(f.piece, []).append((f, th))
     key_pt = {}
     for pc, pts in enumerate(b.piece_points):
         for p in pts:
@@ -176,8 +178,9 @@ def to_record(res: FormResult, scene: str = "", keys: list[str] | None = None,
     def r2(x):
         return (round(float(x[0]), 7), round(float(x[1]), 7))
 
-    def r3(x):
-        return (round(float(x[0]), 7), round(float(x[1]), 7), round(float(x[2]), 7))
+    PL = P.tolist()  # rounded point rows, each made once
+    R2 = [(round(x, 7), round(y, 7)) for x, y, _ in PL]
+    R3 = [(round(x, 7), round(y, 7), round(z, 7)) for x, y, z in PL[: b.n3]]
 
     pieces = []
     for pc, ps in enumerate(m.pieces):
@@ -189,7 +192,7 @@ def to_record(res: FormResult, scene: str = "", keys: list[str] | None = None,
         fl, kinds, angs = [], [], []
         for f, th in folds_by_piece.get(pc, []):
             a, c = key_pt[(pc, f.i)], key_pt[(pc, f.j)]
-            fl.append((r2(P[a, :2]), r2(P[c, :2])))
+            fl.append((R2[a], R2[c]))
             sign = f.sign if f.sign != 0 else np.sign(th)
             kinds.append("mountain" if sign > 0 else "valley")
             angs.append(round(abs(th), 9))
@@ -198,15 +201,15 @@ def to_record(res: FormResult, scene: str = "", keys: list[str] | None = None,
             key=(keys[pc] if keys else ps.piece_id),
             cut_outline=tuple(r2(x) for x in np.asarray(cut.exterior.coords)[:-1]),
             fold_lines=tuple(fl), fold_kinds=tuple(kinds), fold_angles=tuple(angs),
-            faces_3d=tuple(tuple(r3(P[v]) for v in m.faces[fi]) for fi in fis),
-            faces_2d=tuple(tuple(r2(P[v, :2]) for v in b.face_pat[fi]) for fi in fis),
+            faces_3d=tuple(tuple(R3[v] for v in m.faces[fi]) for fi in fis),
+            faces_2d=tuple(tuple(R2[v] for v in b.face_pat[fi]) for fi in fis),
             flaps=tuple(tuple(r2(x) for x in flap_polygon(P[a, :2], P[c, :2], w, sd))
                         for (a, c, w, sd) in b.flap_edges[pc]),
         ))
     resid = {k: v for k, v in res.residuals.items()}
     return FormFound(
         residuals=resid, pieces=tuple(pieces),
-        vertices=tuple(r3(x) for x in P[: b.n3]),
+        vertices=tuple(R3),
         faces=tuple(tuple(int(v) for v in f) for f in m.faces),
         face_piece=tuple(int(x) for x in fp), anchors=tuple(int(x) for x in b.fixed),
         supports=tuple(sorted(set(int(x) for x in b.fixed) | set(int(v) for v in m.slides))),
