@@ -205,15 +205,22 @@ def residuals(built: Built, P: np.ndarray, exact_boundary: bool = True) -> dict:
         ok = fast_check(built, P)
         viol = [m.pieces[k].piece_id for k in np.flatnonzero(~ok)]
     # joints
-    mism = [abs(np.linalg.norm(P[j.pat_a[0]] - P[j.pat_a[1]]) - np.linalg.norm(P[j.pat_b[0]] - P[j.pat_b[1]]))
-            for j in built.joints]
-    # isometry: all vertex pairs of each face
+    if built.joints:
+        ja = np.array([j.pat_a for j in built.joints])
+        jb = np.array([j.pat_b for j in built.joints])
+        mism = np.abs(np.linalg.norm(P[ja[:, 0]] - P[ja[:, 1]], axis=1) - np.linalg.norm(P[jb[:, 0]] - P[jb[:, 1]], axis=1))
+    else:
+        mism = np.zeros(0)
+    # isometry: all vertex pairs of each face, faces of one size at a time
     iso = 0.0
+    by_size: dict[int, list[int]] = {}
     for fi, f in enumerate(faces):
-        X = P[list(f)]
-        U = P[list(built.face_pat[fi])]
-        dX = np.linalg.norm(X[:, None] - X[None], axis=2)
-        dU = np.linalg.norm(U[:, None] - U[None], axis=2)
+        by_size.setdefault(len(f), []).append(fi)
+    for fis in by_size.values():
+        X = P[np.array([faces[fi] for fi in fis])]  # (g, k, 3)
+        U = P[np.array([built.face_pat[fi] for fi in fis])]
+        dX = np.linalg.norm(X[:, :, None] - X[:, None], axis=3)
+        dU = np.linalg.norm(U[:, :, None] - U[:, None], axis=3)
         iso = max(iso, float(np.abs(dX - dU).max()))
     # folds
     ferr, mv = 0.0, 0
@@ -231,7 +238,7 @@ def residuals(built: Built, P: np.ndarray, exact_boundary: bool = True) -> dict:
         "max_target_distance_mm": float(td.max() * 1e3) if td is not None else 0.0,
         "mean_target_distance_mm": float(td.mean() * 1e3) if td is not None else 0.0,
         "boundary_violations": len(viol),
-        "max_edge_mismatch_mm": float(max(mism) * 1e3) if mism else 0.0,
+        "max_edge_mismatch_mm": float(mism.max() * 1e3) if len(mism) else 0.0,
         "max_isometry_mm": iso * 1e3,
         "max_fold_angle_error_deg": float(np.degrees(ferr)),
         "mountain_valley_violations": int(mv),
