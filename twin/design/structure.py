@@ -359,16 +359,20 @@ def _joint_springs(nodes, quads, pairs, node_piece, elem_piece, piece_metal, pie
     return pairs, k
 
 
+def _face_edges(faces) -> np.ndarray:
+    """(E, 2) every face's edges (a < b), one row per face side (shared edges repeat)."""
+    flat = np.fromiter((int(v) for f in faces for v in f), np.int64)
+    k = np.fromiter((len(f) for f in faces), np.int64, len(faces))
+    nxt = np.arange(len(flat)) + 1
+    nxt[np.cumsum(k) - 1] = np.cumsum(k) - k  # each face closes on its first vertex
+    return np.sort(np.column_stack([flat, flat[nxt]]), axis=1) if len(flat) else np.zeros((0, 2), np.int64)
+
+
 def _free_boundary_vertices(faces, anchors) -> np.ndarray:
     """Vertices on the mesh boundary (edges of one face only) that are not supports:
     the shell's free edges (side edges and tip of a cantilever)."""
-    count: dict[tuple[int, int], int] = {}
-    for face in faces:
-        for a, b in zip(face, tuple(face[1:]) + tuple(face[:1])):
-            key = (min(int(a), int(b)), max(int(a), int(b)))
-            count[key] = count.get(key, 0) + 1
-    sup = {int(a) for a in anchors}
-    return np.array(sorted({v for e, c in count.items() if c == 1 for v in e} - sup), dtype=int)
+    e, c = np.unique(_face_edges(faces), axis=0, return_counts=True)
+    return np.setdiff1d(np.unique(e[c == 1]), np.asarray(list(anchors), dtype=np.int64))
 
 
 def analyse(vertices, faces, face_piece, piece_metal, piece_thickness, anchors, loads, refine: int = 2,
@@ -422,8 +426,10 @@ def analyse(vertices, faces, face_piece, piece_metal, piece_thickness, anchors, 
     sol = sols[gov]
     util = np.zeros(F)
     np.maximum.at(util, elem_face, np.max([s.utilisation for s in sols.values()], axis=0))
-    anchor_react = [sol.reactions[np.linalg.norm(model.nodes - np.asarray(vertices)[a], axis=1) < 1e-9, :3].sum(axis=0).tolist()
-                    for a in anchors]
+    from scipy.spatial import cKDTree
+
+    near = cKDTree(model.nodes).query_ball_point(np.asarray(vertices, float)[list(anchors)], 1e-9) if len(anchors) else []
+    anchor_react = [sol.reactions[hits, :3].sum(axis=0).tolist() for hits in near]
     on_free = np.isin(lines, _free_boundary_vertices(faces, anchors))
     d_lines = sol.deflection[vertex_node[lines]] if len(lines) else np.zeros(0)
     split = {"line_deflection_free_edge_m": float(d_lines[on_free].max()) if on_free.any() else 0.0,

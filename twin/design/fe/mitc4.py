@@ -155,7 +155,8 @@ def _transform(R: np.ndarray) -> np.ndarray:
 
 
 def stiffness(xyz: np.ndarray, E: np.ndarray, nu: np.ndarray, t: np.ndarray, incompatible: bool = False,
-              bending: str = "mitc4", membrane: str | None = None) -> np.ndarray:
+              bending: str = "mitc4", membrane: str | None = None,
+              centre: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
     """Global-frame element stiffness matrices.
 
     Args:
@@ -176,6 +177,7 @@ def stiffness(xyz: np.ndarray, E: np.ndarray, nu: np.ndarray, t: np.ndarray, inc
             ``"qm6"`` (the same with the incompatible modes) or ``"gq12"`` (Long & Xu's
             generalized conforming membrane with drilling fields, :mod:`twin.design.fe.gq12`,
             ShellDKGQ's, no penalty); None: ``"qm6"`` if ``incompatible`` else ``"bilinear"``.
+        centre: also return :func:`centre_operator` (sharing the element geometry).
     Returns:
         (m, 24, 24) stiffness matrices (N/m, N, N·m) for DOFs ordered node-major
         (u, v, w, θx, θy, θz) in the global frame.
@@ -244,7 +246,23 @@ def stiffness(xyz: np.ndarray, E: np.ndarray, nu: np.ndarray, t: np.ndarray, inc
     if incompatible:
         Kua = _bt(_to_global(np.concatenate(Bmem, axis=1), R)) @ np.concatenate(DBinc, axis=1)  # (m, 24, 4)
         K -= Kua @ np.linalg.solve(Kaa, _bt(Kua))
+    if centre:
+        return K, _centre(xl, R, Dm, Db, dkq_T, gq)
     return K
+
+
+def _centre(xl, R, Dm, Db, dkq_T, gq) -> np.ndarray:
+    """:func:`centre_operator` from the element geometry (dkq_T / gq: DKQ and GQ12 data or None)."""
+    Bm, _, Bb, _, Jinv0 = _b_matrices(xl, 0.0, 0.0)
+    if dkq_T is not None:
+        from twin.design.fe import dkq
+
+        Bb = dkq.bending_b(xl, Jinv0, 0.0, 0.0, dkq_T)
+    if gq is not None:
+        from twin.design.fe import gq12
+
+        Bm = gq12.membrane_b(Jinv0 @ _shape(0.0, 0.0)[1], Jinv0, gq, 0.0, 0.0)
+    return _to_global(np.concatenate([Dm @ Bm, Db @ Bb], axis=1), R)
 
 
 def _to_global(B: np.ndarray, R: np.ndarray) -> np.ndarray:
@@ -288,18 +306,16 @@ def centre_operator(xyz: np.ndarray, E, nu, t, bending: str = "mitc4", membrane:
     ``(Nx, Ny, Nxy, Mx, My, Mxy)`` in the element frame (N/m, N·m/m)."""
     R, xl = element_frames(xyz)
     Dm, Db, _, _ = _constitutive(np.asarray(E, float), np.asarray(nu, float), np.asarray(t, float))
-    Bm, _, Bb, _, Jinv0 = _b_matrices(xl, 0.0, 0.0)
+    dkq_T, gq = None, None
     if bending == "dkq":
         from twin.design.fe import dkq
 
-        Bb = dkq.bending_b(xl, Jinv0, 0.0, 0.0)
+        dkq_T = dkq._beta_nodes(xl)
     if membrane == "gq12":
         from twin.design.fe import gq12
 
-        _, dn0 = _shape(0.0, 0.0)
-        Bm = gq12.membrane_b(Jinv0 @ dn0, Jinv0, gq12.drill_coefficients(xl), 0.0, 0.0)
-    S = np.concatenate([Dm @ Bm, Db @ Bb], axis=1)  # local DOFs
-    return _to_global(S, R)
+        gq = gq12.drill_coefficients(xl)
+    return _centre(xl, R, Dm, Db, dkq_T, gq)
 
 
 def surface_von_mises(N: np.ndarray, M: np.ndarray, t: np.ndarray) -> np.ndarray:

@@ -347,7 +347,8 @@ def solve_cases(model: ShellModel, cases: dict[str, dict], self_weight: bool | N
         import cvxopt  # noqa: F401
     except ImportError:  # pragma: no cover - cvxopt is a dependency
         return _solve_cases_scipy(model, cases, self_weight)
-    ke = model.element_stiffness()
+    ke, S = mitc4.stiffness(model.nodes[model.quads], model.E, model.nu, model.t, incompatible=model.incompatible,
+                            bending=model.bending, membrane=model.membrane, centre=True)
     has_springs = model.springs is not None and len(model.springs)
     data = _entry_data(ke, model.spring_stiffness if has_springs else None)
     pat = _pattern(model)
@@ -377,8 +378,7 @@ def solve_cases(model: ShellModel, cases: dict[str, dict], self_weight: bool | N
         d = k[:, None] * (U[a] - U[b])
         np.add.at(KU, a, d)
         np.add.at(KU, b, -d)
-    NM = mitc4.centre_operator(xyz, model.E, model.nu, model.t, bending=model.bending,
-                               membrane=mitc4._membrane_kind(model.membrane, model.incompatible)) @ Ue  # (m, 6, cases)
+    NM = S @ Ue  # (m, 6, cases): centre resultants
     vm = mitc4.surface_von_mises(NM[:, :3], NM[:, 3:], model.t)  # (m, cases)
     mass = float(np.sum(geometry[1] * model.t * model.rho))
     fixed = model.fixed.reshape(-1)
