@@ -135,3 +135,38 @@ def test_wind_acts_both_ways_and_uplift_is_resisted_by_the_weight():
     w = res["mass_kg"] * GRAVITY
     assert down["reaction_total_N"][2] == pytest.approx(w + 300.0 * plan, rel=1e-6)
     assert up["reaction_total_N"][2] == pytest.approx(w - 300.0 * plan, rel=1e-6)
+
+
+def test_cached_pattern_solver_equals_the_assembled_matrix_solver():
+    """solve_cases (stiffness pattern cached per topology, reactions from element matrices)
+    against the plainly assembled sparse matrix, on a jointed model; then the same
+    topology with other thicknesses reuses the pattern and still agrees."""
+    import dataclasses
+
+    from twin.design.fe import model as fem
+
+    nodes, faces, fp3, anchors = folded_plate_faces(3)
+    model, _, _ = build_shell(nodes, faces, fp3, ["aluminium"] * 3, [0.001, 0.0008, 0.0012], anchors, refine=2)
+    assert len(model.springs) > 0
+    cases = {"sw": {}, "snow": {"area_load_z": np.full(len(model.quads), 500.0)},
+             "wind": {"pressure": np.full(len(model.quads), 300.0)}}
+    for t_scale in (1.0, 1.7):
+        m = dataclasses.replace(model, t=model.t * t_scale)
+        fast = solve_cases(m, cases)
+        ref = fem._solve_cases_scipy(m, cases)
+        for name in cases:
+            a, b = fast[name], ref[name]
+            np.testing.assert_allclose(a.displacements, b.displacements, rtol=0, atol=1e-7 * np.abs(b.displacements).max())
+            np.testing.assert_allclose(a.reactions, b.reactions, rtol=0, atol=1e-7 * np.abs(b.reactions).max())
+            np.testing.assert_allclose(a.von_mises, b.von_mises, rtol=1e-6, atol=1e-7 * b.von_mises.max())
+            assert a.mass == pytest.approx(b.mass, rel=1e-12)
+    # the lower triangle the pattern fills equals the assembled free-free stiffness
+    pat = fem._pattern(model)
+    ke = model.element_stiffness()
+    vals = np.bincount(pat.slots, weights=fem._entry_data(ke, model.spring_stiffness), minlength=pat.nnz + 1)[: pat.nnz]
+    import scipy.sparse as sp
+
+    A = sp.coo_matrix((vals, (np.array(pat.M.I).ravel(), np.array(pat.M.J).ravel())), shape=pat.M.size).toarray()
+    K = model.stiffness_matrix(ke)
+    ref = np.tril(K[pat.free][:, pat.free].toarray())
+    assert np.abs(A - ref).max() <= 1e-12 * np.abs(ref).max()
