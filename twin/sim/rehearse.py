@@ -374,8 +374,12 @@ def rehearse_piece(ctx: _Ctx, pp: PiecePlan, first: bool) -> PieceRehearsal:
             reasons.append(f"collision: the carried sheet hits {_OBSTACLE_NAMES.get(res.hit[1], res.hit[1])} at "
                            f"t = {res.hit[0]:.2f} s of the transport (the tool is tilted {tilt:.0f} deg there)")
         if not res.held:
+            cup_com = float(np.hypot(com_vec[0], com_vec[1]))
+            why = ("; the balance: " + "; ".join(r.removeprefix("grip drop: ") for r in bal.reasons)) \
+                if bal.reasons else ""
             reasons.append(f"grip drop: the sheet ({mass:.2f} kg) left the cup at t = {res.dropped_at_s:.2f} s "
-                           f"(vacuum {holding_force(vac):.0f} N)")
+                           f"(vacuum {holding_force(vac):.0f} N, the cup {cup_com * 1000:.0f} mm from the sheet's "
+                           f"centre of mass{why})")
         elif res.max_slip_m > 0.002:
             reasons.append(f"grip slip: {res.max_slip_m * 1000:.1f} mm")
         if res.held and u > 1:
