@@ -1,8 +1,11 @@
-"""Shell FE benchmark: twin's vectorised MITC4 solver against OpenSeesPy (ShellMITC4).
+"""Shell FE benchmark: twin's vectorised shell solver against OpenSeesPy.
 
 Solves a corrugated arch of about 2,000 quads (self-weight + 0.8 kPa snow) with both
-solvers in the same run; prints the time of each (median of repeats), their ratio,
-and the largest difference in displacement relative to the largest displacement.
+solvers in the same run, for both element pairs: plain MITC4 against ShellMITC4 and
+DKQ + GQ12 (the structural evaluation's element) against ShellDKGQ; prints the time of
+each (median of repeats; twin's with the stiffness pattern built afresh each time, as
+for a new candidate mesh), their ratio, and the largest difference in displacement
+relative to the largest displacement.
 
     .venv/bin/python benchmarks/bench_fe.py [--quads 2000] [--repeat 5]
 
@@ -27,7 +30,7 @@ from twin.design.fe.mesh import corrugated_arch
 from twin.design.fe.opensees import solve_opensees
 
 
-def build(target_quads: int) -> ShellModel:
+def build(target_quads: int, **element) -> ShellModel:
     n_waves = 6
     ns = 2
     across = n_waves * 4 * ns
@@ -36,7 +39,18 @@ def build(target_quads: int) -> ShellModel:
     fixed = np.zeros((len(nodes), 6), bool)
     fixed[feet] = True
     t = np.where(np.arange(len(quads)) % 3 == 0, 0.001, 0.0015)
-    return ShellModel(nodes, quads, 200e9, 0.3, t, 7850.0, 250e6, fixed, area_load_z=np.full(len(quads), 800.0))
+    return ShellModel(nodes, quads, 200e9, 0.3, t, 7850.0, 250e6, fixed, area_load_z=np.full(len(quads), 800.0), **element)
+
+
+def fresh(fn):
+    """fn with twin's per-topology stiffness-pattern cache emptied first (a new mesh)."""
+    from twin.design.fe.model import _PATTERNS
+
+    def run():
+        _PATTERNS.clear()
+        return fn()
+
+    return run
 
 
 def timed(fn, repeat):
@@ -108,28 +122,42 @@ def canopy(a) -> None:
     rho = np.array([m.density for m in mats])
     run = lambda r=1, t=thick, **kw: analyse(V, F, fp, metal, list(t), sup, scene.loads, refine=r, **kw)  # noqa: E731
     run()
-    times = []
-    for _ in range(a.repeat):
-        t0 = time.process_time()
-        run()
-        times.append(time.process_time() - t0)
     print(f"{d}: {len(ff.pieces)} pieces, {len(F)} faces; limit {lim * 1e3:.1f} mm ({rule})")
-    print(f"FE + load cases, refine 1: {statistics.median(times) * 1e3:.0f} ms CPU (median of {a.repeat})")
+    for label, fn in (("new mesh", fresh(run)), ("same mesh again", run)):
+        times = []
+        for _ in range(a.repeat):
+            t0 = time.process_time()
+            fn()
+            times.append(time.process_time() - t0)
+        print(f"FE + {len(run()['cases'])} load cases, refine 1, {label}: {statistics.median(times) * 1e3:.0f} ms CPU "
+              f"(median of {a.repeat})")
+    from twin.design.fe.model import solve_cases
+    from twin.design.structure import build_shell
+
+    for r in (1, 2):
+        model, _, _ = build_shell(V, F, fp, metal, list(thick), sup, refine=r)
+        model.area_load_z = np.full(len(model.quads), float(scene.loads.snow or 0.0))
+        u = solve_cases(model, {"snow": {}})["snow"].displacements
+        ref = solve_opensees(model, element="ShellDKGQ")
+        print(f"refine {r}: twin DKQ+GQ12 vs OpenSees ShellDKGQ on the same mesh (snow + self-weight): max |u| "
+              f"{np.abs(u[:, :3]).max() * 1e3:.2f} / {np.abs(ref[:, :3]).max() * 1e3:.2f} mm, largest difference "
+              f"{np.abs(u - ref).max() / np.abs(ref).max():.1e} of the largest (all 6 DOFs)")
     f = []
-    for r in (1, 2, 3, 4):
+    for r in a.refine:
         res = run(r)
         f.append(res["line_deflection_m"])
         print(f"refine {r}: {res['fe']['quads']:5d} quads  line {res['line_deflection_m'] * 1e3:7.1f} mm "
               f"(free edges {res['line_deflection_free_edge_m'] * 1e3:.1f}, interior {res['line_deflection_interior_m'] * 1e3:.1f})"
               f"  any node {res['max_deflection_m'] * 1e3:.1f}  utilisation {res['max_utilisation']:.2f}  [{res['governing']}]")
-    from scipy.optimize import brentq
+    if list(a.refine) == [1, 2, 3, 4]:
+        from scipy.optimize import brentq
 
-    g = lambda p: (f[2] - f[1]) / (f[3] - f[2]) - (2**-p - 3**-p) / (3**-p - 4**-p)  # noqa: E731
-    try:
-        p = brentq(g, 0.1, 6.0)
-        print(f"observed order (refine 2-4) p = {p:.2f}; extrapolated {(f[3] + (f[3] - f[2]) / (3**-p - 4**-p) * 4**-p) * 1e3:.1f} mm")
-    except ValueError:
-        print("observed order: not monotone")
+        g = lambda p: (f[2] - f[1]) / (f[3] - f[2]) - (2**-p - 3**-p) / (3**-p - 4**-p)  # noqa: E731
+        try:
+            p = brentq(g, 0.1, 6.0)
+            print(f"observed order (refine 2-4) p = {p:.2f}; extrapolated {(f[3] + (f[3] - f[2]) / (3**-p - 4**-p) * 4**-p) * 1e3:.1f} mm")
+        except ValueError:
+            print("observed order: not monotone")
     # the corrugation as a beam: cantilever along x, load per length q(x) = snow·width + weight
     span = float(V[:, 0].max())
     xs = np.linspace(0.02 * span, 0.98 * span, 40)
@@ -166,20 +194,25 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--canopy", default=None, help="a layout directory (formfound.json): the structural diagnosis")
     ap.add_argument("--scene", default="scenes/canopy.toml")
+    ap.add_argument("--refine", type=int, nargs="+", default=[1, 2, 3, 4], help="canopy: refinements to compare")
     a = ap.parse_args()
     if a.canopy:
         canopy(a)
         return
-    model = build(a.quads)
-    ours, t_ours, c_ours = timed(lambda: solve(model), a.repeat)
-    ref, t_ref, c_ref = timed(lambda: solve_opensees(model), max(1, a.repeat // 2))
-    scale = np.abs(ref[:, :3]).max()
-    diff = np.abs(ours.displacements[:, :3] - ref[:, :3]).max() / scale
-    print(f"quads {len(model.quads)}  nodes {len(model.nodes)}  dofs {model.n_dof}")
-    print(f"twin MITC4 solve (assembly + factorisation + stresses): {t_ours * 1e3:.0f} ms wall, {c_ours * 1e3:.0f} ms CPU (median of {a.repeat})")
-    print(f"OpenSeesPy ShellMITC4 (model build + solve):            {t_ref * 1e3:.0f} ms wall, {c_ref * 1e3:.0f} ms CPU")
-    print(f"speed ratio OpenSees / twin: {t_ref / t_ours:.1f}x")
-    print(f"max |u_twin - u_opensees| / max |u|: {diff:.2e}   max deflection {ours.max_deflection * 1e3:.3f} mm")
+    for label, element, ref_name in (("MITC4", dict(bending="mitc4", membrane="bilinear"), "ShellMITC4"),
+                                     ("DKQ+GQ12", dict(bending="dkq", membrane="gq12"), "ShellDKGQ")):
+        model = build(a.quads, **element)
+        ours, t_ours, c_ours = timed(fresh(lambda: solve(model)), a.repeat)
+        ref, t_ref, c_ref = timed(lambda: solve_opensees(model, element=ref_name), max(1, a.repeat // 2))
+        scale = np.abs(ref[:, :3]).max()
+        diff = np.abs(ours.displacements[:, :3] - ref[:, :3]).max() / scale
+        diff6 = np.abs(ours.displacements - ref).max() / np.abs(ref).max()
+        print(f"quads {len(model.quads)}  nodes {len(model.nodes)}  dofs {model.n_dof}")
+        print(f"twin {label} solve (assembly + factorisation + stresses): {t_ours * 1e3:.0f} ms wall, {c_ours * 1e3:.0f} ms CPU (median of {a.repeat})")
+        print(f"OpenSeesPy {ref_name} (model build + solve):            {t_ref * 1e3:.0f} ms wall, {c_ref * 1e3:.0f} ms CPU")
+        print(f"speed ratio OpenSees / twin: {t_ref / t_ours:.1f}x")
+        print(f"max |u_twin - u_opensees| / max |u|: translations {diff:.2e}, all 6 DOFs {diff6:.2e}   "
+              f"max deflection {ours.max_deflection * 1e3:.3f} mm")
 
 
 if __name__ == "__main__":
