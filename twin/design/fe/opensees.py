@@ -1,8 +1,9 @@
 """The reference solver: the same :class:`ShellModel` solved by OpenSeesPy.
 
-OpenSees' ``ShellMITC4`` with an ``ElasticMembranePlateSection`` is a trusted,
-independently written implementation of the element in :mod:`twin.design.fe.mitc4`;
-twin's own solver is checked against it in the tests and the benchmark.  OpenSeesPy is a
+OpenSees' ``ShellMITC4`` and ``ShellDKGQ`` with an ``ElasticMembranePlateSection`` are
+trusted, independently written implementations of twin's MITC4 (``bending="mitc4",
+membrane="bilinear"``) and DKQ + GQ12 (``bending="dkq", membrane="gq12"``) elements;
+twin's own solver is checked against them in the tests and the benchmark.  OpenSeesPy is a
 test/benchmark dependency only (the ``test`` extra).
 """
 
@@ -22,7 +23,7 @@ def solve_opensees(model: ShellModel, element: str = "ShellMITC4", nonlinear: bo
     """Nodal displacements (n, 6) of ``model`` computed by OpenSeesPy.
 
     Args:
-        element: ``"ShellMITC4"`` (the element twin's solver implements) or
+        element: ``"ShellMITC4"`` or ``"ShellDKGQ"`` (the elements twin's solver implements) or
             ``"ASDShellQ4"`` (an independent formulation by ASDEA, which also has a
             corotational large-displacement kinematics).
         nonlinear: geometrically nonlinear analysis (ASDShellQ4 ``-corotational``,
