@@ -9,4 +9,5 @@ if not _os.environ.get("DISPLAY"):
     _os.environ.setdefault("MUJOCO_GL", "egl")
     _os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
 
-__all__ = ["bendtest", "cell", "die", "grip", "hinge", "ik", "media", "rehearse", "robot", "sheet", "trajectory"]
+__all__ = ["bendtest", "calibrate_demo", "cell", "die", "faults", "fold", "grip", "hinge", "ik", "media", "poses",
+           "rehearse", "rehearse_fold", "robot", "sheet", "trajectory"]
