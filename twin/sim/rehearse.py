@@ -138,8 +138,12 @@ _MARK_RADII = (0.38, 0.95)
 def _other_placements(cut, marks, cen, yaw_0, lay) -> list:
     """Placements ``(station spot (x, y) m, yaw rad)`` to try when the nominal one leaves a mark
     beyond the arm: the piece turned in 15° steps at the table's centre, then moved over a 0.1 m
-    grid, nearest first; only those with the outline on the table (1.2 × 0.8 m) and every mark
+    grid, nearest first; only those with the outline on the station's table
+    (:func:`twin.records.cell.cell_geometry`) and every mark
     within :data:`_MARK_RADII` of the robot's foot (at most 24)."""
+    from twin.records.cell import cell_geometry
+
+    tx0, ty0, tx1, ty1 = cell_geometry().station_table
     rel = np.asarray(cut, float) - cen
     relm = np.asarray(marks, float).reshape(-1, 2) - cen
     Rs = _rz(lay.station_yaw)
@@ -153,8 +157,8 @@ def _other_placements(cut, marks, cen, yaw_0, lay) -> list:
                 continue
             pts = np.array([_station_to_world(sp) + _rz(yw) @ np.array([x, y, 0.0]) for x, y in rel])
             st = (Rs.T @ (pts - np.asarray(lay.station_pos, float)).T).T
-            if st[:, 0].min() < -1e-6 or st[:, 0].max() > 1.2 + 1e-6 or st[:, 1].min() < -1e-6 \
-                    or st[:, 1].max() > 0.8 + 1e-6:
+            if st[:, 0].min() < tx0 - 1e-6 or st[:, 0].max() > tx1 + 1e-6 or st[:, 1].min() < ty0 - 1e-6 \
+                    or st[:, 1].max() > ty1 + 1e-6:
                 continue
             pm = np.array([_station_to_world(sp) + _rz(yw) @ np.array([x, y, 0.0]) for x, y in relm]).reshape(-1, 3)
             r = np.hypot(pm[:, 0], pm[:, 1])
