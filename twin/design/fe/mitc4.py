@@ -91,32 +91,45 @@ def _constitutive(E, nu, t):
     return Dm, Db, Ds, G * t
 
 
-def _b_matrices(xl: np.ndarray, xi: float, eta: float):
-    """Membrane (m,3,24), drill (m,24), bending (m,3,24) B matrices and det J at (ξ, η)."""
-    m = xl.shape[0]
+def _jacobian(xl: np.ndarray, xi: float, eta: float):
+    """Shape functions n (4,), Cartesian derivatives dN (m, 2, 4), det J (m,) and J⁻¹ (m, 2, 2) at (ξ, η)."""
     n, dn = _shape(xi, eta)
     J = _jacobians(xl, dn)
     detJ = J[:, 0, 0] * J[:, 1, 1] - J[:, 0, 1] * J[:, 1, 0]
-    Jinv = np.linalg.inv(J)
-    dN = Jinv @ dn  # (m, 2, 4): ∂N/∂x, ∂N/∂y
+    Jinv = np.empty_like(J)  # closed-form 2 × 2 inverse
+    Jinv[:, 0, 0] = J[:, 1, 1] / detJ
+    Jinv[:, 1, 1] = J[:, 0, 0] / detJ
+    Jinv[:, 0, 1] = -J[:, 0, 1] / detJ
+    Jinv[:, 1, 0] = -J[:, 1, 0] / detJ
+    return n, Jinv @ dn, detJ, Jinv
+
+
+def _b_matrices(xl: np.ndarray, xi: float, eta: float, parts: str = "mdb"):
+    """Membrane (m,3,24), drill (m,24), bending (m,3,24) B matrices and det J at (ξ, η);
+    those not named in ``parts`` (m: membrane, d: drill, b: bending) are None."""
+    m = xl.shape[0]
+    n, dN, detJ, Jinv = _jacobian(xl, xi, eta)
     Nx, Ny = dN[:, 0], dN[:, 1]
-    Bm = np.zeros((m, 3, 24))
-    Bd = np.zeros((m, 24))
-    Bb = np.zeros((m, 3, 24))
-    for i in range(4):
-        o = 6 * i
-        Bm[:, 0, o + 0] = Nx[:, i]
-        Bm[:, 1, o + 1] = Ny[:, i]
-        Bm[:, 2, o + 0] = Ny[:, i]
-        Bm[:, 2, o + 1] = Nx[:, i]
-        Bd[:, o + 0] = -0.5 * Ny[:, i]
-        Bd[:, o + 1] = 0.5 * Nx[:, i]
-        Bd[:, o + 5] = -n[i]
-        # βx = θy, βy = −θx
-        Bb[:, 0, o + 4] = Nx[:, i]
-        Bb[:, 1, o + 3] = -Ny[:, i]
-        Bb[:, 2, o + 4] = Ny[:, i]
-        Bb[:, 2, o + 3] = -Nx[:, i]
+    Bm = np.zeros((m, 3, 4, 6)) if "m" in parts else None
+    Bd = np.zeros((m, 4, 6)) if "d" in parts else None
+    Bb = np.zeros((m, 3, 4, 6)) if "b" in parts else None
+    if Bm is not None:
+        Bm[:, 0, :, 0] = Nx
+        Bm[:, 1, :, 1] = Ny
+        Bm[:, 2, :, 0] = Ny
+        Bm[:, 2, :, 1] = Nx
+        Bm = Bm.reshape(m, 3, 24)
+    if Bd is not None:
+        Bd[:, :, 0] = -0.5 * Ny
+        Bd[:, :, 1] = 0.5 * Nx
+        Bd[:, :, 5] = -n
+        Bd = Bd.reshape(m, 24)
+    if Bb is not None:  # βx = θy, βy = −θx
+        Bb[:, 0, :, 4] = Nx
+        Bb[:, 1, :, 3] = -Ny
+        Bb[:, 2, :, 4] = Ny
+        Bb[:, 2, :, 3] = -Nx
+        Bb = Bb.reshape(m, 3, 24)
     return Bm, Bd, Bb, detJ, Jinv
 
 
@@ -209,8 +222,9 @@ def stiffness(xyz: np.ndarray, E: np.ndarray, nu: np.ndarray, t: np.ndarray, inc
         det0 = J0[:, 0, 0] * J0[:, 1, 1] - J0[:, 0, 1] * J0[:, 1, 0]
         J0inv = np.linalg.inv(J0)
         Kaa = np.zeros((m, 4, 4))
+    parts = ("m" if gq is None else "") + ("d" if gq is None else "") + ("b" if dkq_T is None else "")
     for xi, eta in GAUSS:
-        Bm, Bd, Bb, detJ, Jinv = _b_matrices(xl, xi, eta)
+        Bm, Bd, Bb, detJ, Jinv = _b_matrices(xl, xi, eta, parts)
         w = detJ[:, None, None]
         if gq is not None:
             Bm = gq12.membrane_b(Jinv @ _shape(xi, eta)[1], Jinv, gq, xi, eta)
@@ -253,7 +267,7 @@ def stiffness(xyz: np.ndarray, E: np.ndarray, nu: np.ndarray, t: np.ndarray, inc
 
 def _centre(xl, R, Dm, Db, dkq_T, gq) -> np.ndarray:
     """:func:`centre_operator` from the element geometry (dkq_T / gq: DKQ and GQ12 data or None)."""
-    Bm, _, Bb, _, Jinv0 = _b_matrices(xl, 0.0, 0.0)
+    Bm, _, Bb, _, Jinv0 = _b_matrices(xl, 0.0, 0.0, ("m" if gq is None else "") + ("b" if dkq_T is None else ""))
     if dkq_T is not None:
         from twin.design.fe import dkq
 

@@ -264,10 +264,11 @@ class _Pattern:
         pair_of = np.full(len(key), npair, np.int64)  # upper pairs → the all-dummy row
         pair_of[low] = inv.reshape(-1)
         slot36 = np.vstack([slot.reshape(npair, 36), np.full((1, 36), self.nnz)])
-        slot_e = slot36[pair_of[: 16 * m]].reshape(m, 4, 4, 6, 6).transpose(0, 1, 3, 2, 4).reshape(-1)
+        self.slots = np.empty(576 * m + 6 * (len(key) - 16 * m), np.int64)
+        np.copyto(self.slots[: 576 * m].reshape(m, 4, 6, 4, 6),
+                  slot36[pair_of[: 16 * m]].reshape(m, 4, 4, 6, 6).transpose(0, 1, 3, 2, 4))
         # springs: diagonal entries r == c of their four blocks, (block, spring, d)
-        slot_s = slot36[pair_of[16 * m:]][:, 7 * r].reshape(-1)
-        self.slots = np.concatenate([slot_e, slot_s])
+        self.slots[576 * m:] = slot36[pair_of[16 * m:]][:, 7 * r].reshape(-1)
         self.free = np.flatnonzero(~fixed)
         fidx = np.full(model.n_dof, -1, np.int64)
         fidx[self.free] = np.arange(len(self.free))
