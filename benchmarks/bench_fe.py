@@ -120,7 +120,8 @@ def canopy(a) -> None:
     mats = [get_material(m) for m in metal]
     Ep = np.array([m.youngs_modulus for m in mats])
     rho = np.array([m.density for m in mats])
-    run = lambda r=1, t=thick, **kw: analyse(V, F, fp, metal, list(t), sup, scene.loads, refine=r, **kw)  # noqa: E731
+    run = lambda r=1, t=thick, **kw: analyse(V, F, fp, metal, list(t), sup, scene.loads, refine=r,  # noqa: E731
+                                             **({"membrane": a.membrane} | kw))
     run()
     print(f"{d}: {len(ff.pieces)} pieces, {len(F)} faces; limit {lim * 1e3:.1f} mm ({rule})")
     for label, fn in (("new mesh", fresh(run)), ("same mesh again", run)):
@@ -195,6 +196,7 @@ def main() -> None:
     ap.add_argument("--canopy", default=None, help="a layout directory (formfound.json): the structural diagnosis")
     ap.add_argument("--scene", default="scenes/canopy.toml")
     ap.add_argument("--refine", type=int, nargs="+", default=[1, 2, 3, 4], help="canopy: refinements to compare")
+    ap.add_argument("--membrane", default="gq12", choices=["gq12", "qm6", "bilinear"], help="canopy: membrane with DKQ bending")
     a = ap.parse_args()
     if a.canopy:
         canopy(a)
