@@ -76,17 +76,22 @@ def bending_b(xl: np.ndarray, Jinv: np.ndarray, xi: float, eta: float, T: np.nda
     Args:
         xl: (m, 4, 2) local corner coordinates; Jinv: (m, 2, 2) inverse Jacobian of the
             bilinear geometry at (ξ, η) (rows ∂/∂x, ∂/∂y from ∂/∂ξ, ∂/∂η);
-        T: :func:`_beta_nodes` (computed when not given).
+        T: :func:`_beta_nodes` (m, 8, 2, 24) or its :func:`beta_rows` (m, 8, 48)
+            (computed when not given).
     """
     if T is None:
         T = _beta_nodes(xl)
-    dN = Jinv @ _serendipity_derivatives(xi, eta)  # (m, 2, 8)
-    bx = T[:, :, 0, :]  # (m, 8, 24)
-    by = T[:, :, 1, :]
+    if T.ndim == 4:
+        T = beta_rows(T)
+    XY = (Jinv @ _serendipity_derivatives(xi, eta)) @ T  # (m, 2, 48): ∂/∂x, ∂/∂y of (βx | βy)
     B = np.empty((xl.shape[0], 3, 24))
-    X = dN @ bx  # (m, 2, 24): ∂βx/∂x, ∂βx/∂y
-    Y = dN @ by
-    B[:, 0] = X[:, 0]
-    B[:, 1] = Y[:, 1]
-    B[:, 2] = X[:, 1] + Y[:, 0]
+    B[:, 0] = XY[:, 0, :24]
+    B[:, 1] = XY[:, 1, 24:]
+    B[:, 2] = XY[:, 1, :24] + XY[:, 0, 24:]
     return B
+
+
+def beta_rows(T: np.ndarray) -> np.ndarray:
+    """(m, 8, 48): the nodal βx rows (first 24) and βy rows (last 24) of :func:`_beta_nodes`
+    side by side, contiguous, for one product per Gauss point."""
+    return np.ascontiguousarray(T.reshape(T.shape[0], 8, 48))

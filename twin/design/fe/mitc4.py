@@ -208,7 +208,7 @@ def stiffness(xyz: np.ndarray, E: np.ndarray, nu: np.ndarray, t: np.ndarray, inc
     if bending == "dkq":
         from twin.design.fe import dkq
 
-        dkq_T = dkq._beta_nodes(xl)
+        dkq_T = dkq.beta_rows(dkq._beta_nodes(xl))
     elif bending != "mitc4":
         raise ValueError(f"bending must be 'mitc4' or 'dkq', got {bending!r}")
     tying = [_covariant_shear_rows(xl, *p) for p in ((0.0, -1.0), (0.0, 1.0), (-1.0, 0.0), (1.0, 0.0))] if dkq_T is None else None
@@ -324,7 +324,7 @@ def centre_operator(xyz: np.ndarray, E, nu, t, bending: str = "mitc4", membrane:
     if bending == "dkq":
         from twin.design.fe import dkq
 
-        dkq_T = dkq._beta_nodes(xl)
+        dkq_T = dkq.beta_rows(dkq._beta_nodes(xl))
     if membrane == "gq12":
         from twin.design.fe import gq12
 
