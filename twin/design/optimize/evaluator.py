@@ -28,7 +28,7 @@ from twin.design.genome import N_GENES, decode
 from twin.design.optimize.archive import Candidate
 from twin.records import write_json_atomic
 
-__all__ = ["DesignEvaluator", "supports_of", "inputs_for", "run_candidate", "refine_solution", "write_json_fast", "design_key"]
+__all__ = ["DesignEvaluator", "supports_of", "inputs_for", "refine_solution", "write_json_fast", "design_key"]
 
 #: per process: (scene path, stock, seed) → (DesignInputs, deflection limit)
 _CACHE: dict[tuple, tuple] = {}
@@ -86,17 +86,6 @@ def _warm_formfinding(inp) -> None:
         form_find_graph(graph, inp.scene, mode="fast", max_iter=10)
     except TwinError:  # a stock that cannot fill the default layout: the first candidate compiles
         pass
-
-
-def run_candidate(inputs, params, formfind_seconds: float = 5.0):
-    """Grouping, mesh graph and form-finding (fast mode) of one parameter set on
-    ``inputs`` (a :class:`~twin.design.cli.DesignInputs`): ``(layout, graph, ff, supports)``."""
-    from twin.design.formfind.bridge import form_find_graph
-
-    layout, graph = inputs.layout(params)
-    ff, _ = form_find_graph(graph, inputs.scene, mode="fast", max_iter=600, max_seconds=formfind_seconds)
-    supports = list(ff.supports) or list(ff.anchors)
-    return layout, graph, ff, supports
 
 
 @dataclass
