@@ -311,11 +311,8 @@ def _on_segment(P: np.ndarray, a: np.ndarray, b: np.ndarray, tol: float) -> np.n
 def _line_vertices(faces) -> np.ndarray:
     """Mesh vertices on the shell's structural lines: shared by two or more faces (fold
     lines, ridge/valley seams and joints), where the corrugation carries its load."""
-    count: dict[int, int] = {}
-    for face in faces:
-        for v in face:
-            count[int(v)] = count.get(int(v), 0) + 1
-    return np.array(sorted(v for v, c in count.items() if c >= 2), dtype=int)
+    v, c = np.unique(np.fromiter((int(v) for f in faces for v in f), np.int64), return_counts=True)
+    return v[c >= 2].astype(int)
 
 
 def _check_elements(quads_xyz: np.ndarray, elem_face: np.ndarray) -> None:
