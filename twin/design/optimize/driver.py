@@ -146,7 +146,8 @@ class _Pool:
         elif workers > 1:
             import multiprocessing as mp
 
-            self.pool = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"))
+            self.pool = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
+                                            initializer=_init_worker, initargs=(evaluator,))
 
     def submit(self, x: np.ndarray, workdir: Path):
         if self.client is not None:
@@ -179,6 +180,18 @@ class _Done:
 
     def result(self):
         return self.value
+
+
+def _init_worker(evaluator: Evaluator) -> None:
+    """A worker's set-up when it starts (the evaluator's ``context()``, if it has one: scene,
+    stock, tables), so it runs beside the others' and not inside a candidate's time.  A
+    failure here is left for the candidates to meet and record."""
+    setup = getattr(evaluator, "context", None)
+    if setup is not None:
+        try:
+            setup()
+        except Exception:  # noqa: BLE001 - each candidate then fails with this reason
+            pass
 
 
 def _safe_eval(evaluator: Evaluator, x: np.ndarray, workdir: Path) -> Candidate:
