@@ -44,7 +44,11 @@ class ShellModel:
             :func:`twin.design.fe.mitc4.stiffness`); False: plain MITC4 = OpenSees ShellMITC4.
         bending: ``"mitc4"`` or ``"dkq"`` (discrete Kirchhoff, :mod:`twin.design.fe.dkq`).
         membrane: ``"bilinear"``, ``"qm6"`` or ``"gq12"`` (:mod:`twin.design.fe.gq12`, with
-            ``bending="dkq"`` = OpenSees ShellDKGQ); None: from ``incompatible``.
+            ``bending="dkq"`` = OpenSees ShellDKGQ); None: from ``incompatible``.  GQ12
+            has no drilling penalty: a flat region whose drilling rotations are held
+            nowhere (a flat plate on pins, no clamp, no fold, no joint spring) keeps the
+            mode of equal drilling rotations — singular, harmless only while no load
+            excites it (it carries no strain); hold θz at one node there.
     """
 
     nodes: np.ndarray
