@@ -206,7 +206,7 @@ def mesh3d_figure(vertices, faces, facecolors, title: str = "", colorbar=None, f
     ax.set_ylabel("y, m")
     ax.set_zlabel("z, m")
     if colorbar is not None:
-        fig.colorbar(colorbar[0], ax=ax, shrink=0.6, label=colorbar[1])
+        fig.colorbar(colorbar[0], ax=ax, shrink=0.6, pad=0.12, label=colorbar[1])
     ax.set_title(title, fontsize=9)
     return fig
 
