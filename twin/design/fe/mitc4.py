@@ -158,15 +158,6 @@ def _shear_b(xl: np.ndarray, xi: float, eta: float, Jinv: np.ndarray, tying) -> 
     return Jinv @ cov
 
 
-def _transform(R: np.ndarray) -> np.ndarray:
-    """Block-diagonal (m, 24, 24) transformation global → local."""
-    m = R.shape[0]
-    T = np.zeros((m, 24, 24))
-    for k in range(8):
-        T[:, 3 * k : 3 * k + 3, 3 * k : 3 * k + 3] = R
-    return T
-
-
 def stiffness(xyz: np.ndarray, E: np.ndarray, nu: np.ndarray, t: np.ndarray, incompatible: bool = False,
               bending: str = "mitc4", membrane: str | None = None,
               centre: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
