@@ -89,3 +89,58 @@ def test_grip_far_from_the_fold_is_laid_on_the_die_by_hand():
     # the same piece gripped near the fold is the robot's to handle
     q = motion_plan_for_piece(dataclasses.replace(p, grip=(0.16, 0.05, 0.0)), 2680.0)
     assert not any(n.startswith("handling by hand") for n in q.notes) and reach_violations(q) == []
+
+
+def _sheet(pid, L, W, t, metal="galvanized_steel"):
+    cut = ((0.0, 0.0), (L, 0.0), (L, W), (0.0, W))
+    return plan_piece(pid, metal, t, cut, [(((L / 2, 0.0), (L / 2, W)), "valley", math.radians(8))],
+                      joint_edges=(((0.0, 0.0), (L, 0.0)),))
+
+
+def test_piece_too_heavy_for_the_cup_is_laid_on_the_die_by_the_operator():
+    """The motion plan applies the twin's force balance (twin.fab.grip): a sheet whose weight x the
+    safety factor exceeds the cup's holding force is not carried; the operator lays it on the
+    die, the robot presses — said in the plan with the balance's reason."""
+    from twin.constants import GRAVITY
+    from twin.fab.grip import force_balance
+    from twin.stock.materials import get_material
+
+    rho = get_material("galvanized_steel").density
+    light, heavy = _sheet("LIGHT", 0.4, 0.3, 0.0008), _sheet("HEAVY", 1.1, 0.48, 0.0008)
+    hold, sf = DEFAULT_CELL.vacuum_hold_N, DEFAULT_CELL.grip_safety
+    m_heavy = rho * 1.1 * 0.48 * 0.0008
+    assert sf * m_heavy * GRAVITY > hold  # the case is what it claims: too heavy even at rest
+    assert not force_balance(m_heavy, 0.0, 0.0, hold).held
+    mp_l = motion_plan_for_piece(light, rho)
+    mp_h = motion_plan_for_piece(heavy, rho)
+    assert mp_l.handling == "robot" and mp_l.handling_reason == "" and all(f.robot_ok for f in light.folds)
+    assert all(f.robot_ok for f in heavy.folds)  # the press is the robot's, only the carry is not
+    assert mp_h.handling == "operator" and "grip drop" in mp_h.handling_reason
+    # the light piece is carried by the cup, the heavy one never gripped (no vacuum switched on)
+    assert any(e.output == IO["vacuum_out"] and e.value for e in mp_l.io_events)
+    assert not any(e.output == IO["vacuum_out"] and e.value for e in mp_h.io_events)
+    assert any("operator: place fold" in e.name for e in mp_h.io_events)
+
+
+def test_carry_acceleration_keeps_the_grip_force_balance():
+    """A piece near the cup's limit is carried slower: at the chosen acceleration the balance holds
+    (with its centre of mass off the cup), and a little faster it would not."""
+    from twin.fab.grip import force_balance
+    from twin.stock.materials import get_material
+
+    rho = get_material("galvanized_steel").density
+    p = _sheet("MID", 0.62, 0.44, 0.0008)
+    from twin.fab.motion import _centroid
+    from twin.stock.geometry import polygon_area
+
+    mass = rho * polygon_area(p.cut) * p.thickness  # the cut outline (flat pattern), as planned
+    mp = motion_plan_for_piece(p, rho)
+    assert mp.handling == "robot"
+    carry = [m.acc for m in mp.moves if m.kind == "lin" and m.comment == "lift"]  # m/s^2 (LIN)
+    assert carry, [m.comment for m in mp.moves]
+    acc = min(carry)
+    assert acc < DEFAULT_CELL.lin_acc
+    cx, cy = _centroid(p.cut)
+    off = math.hypot(p.grip[0] - cx, p.grip[1] - cy)
+    assert force_balance(mass, acc, acc, DEFAULT_CELL.vacuum_hold_N, off).held
+    assert not force_balance(mass, acc * 1.2 + 0.05, acc * 1.2 + 0.05, DEFAULT_CELL.vacuum_hold_N, off).held

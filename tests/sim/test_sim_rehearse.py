@@ -157,3 +157,34 @@ def test_piece_whose_marks_the_nominal_placement_misses_is_laid_elsewhere():
     assert laid and "nominal: unreachable: mark point" in laid[0]
     bad = rehearse_plan(plan, faults=parse_faults(["unreachable"]), media=False).pieces[0]
     assert bad.verdict == "fail" and any(r.startswith("unreachable") for r in bad.reasons)
+
+
+def test_piece_fab_leaves_to_the_operator_is_not_gripped_and_a_carried_one_drops():
+    """fab's motion plan and the twin apply the same grip balance (twin.fab.grip): a sheet too heavy
+    for the cup is planned `handling="operator"`; the rehearsal then leaves the grip to the
+    operator (named in `manual`) and still presses and measures the fold.  The same piece
+    planned as carried by the cup is caught by the twin as a grip drop."""
+    import dataclasses
+    import math
+
+    from twin.fab.motion import motion_plan_for_piece
+    from twin.fab.piece import plan_piece
+    from twin.records.fab import FabPlan
+    from twin.sim.rehearse import rehearse_plan
+    from twin.stock.materials import get_material
+
+    L, W, t = 1.1, 0.48, 0.0008
+    cut = ((0.0, 0.0), (L, 0.0), (L, W), (0.0, W))
+    p = plan_piece("HEAVY", "galvanized_steel", t, cut, [(((L / 2, 0.0), (L / 2, W)), "valley", math.radians(8))],
+                   joint_edges=(((0.0, 0.0), (L, 0.0)),))
+    mp = motion_plan_for_piece(p, get_material("galvanized_steel").density)
+    assert mp.handling == "operator"
+    by_hand = dataclasses.replace(p, handling=mp.handling, handling_reason=mp.handling_reason)
+    carried = dataclasses.replace(p, handling="robot")
+    tooling = make_plan().tooling
+    r_hand = rehearse_plan(FabPlan(pieces=(by_hand,), tooling=tooling), media=False).pieces[0]
+    assert not any(r.startswith("grip") for r in r_hand.reasons), r_hand.reasons
+    assert any(m.startswith("grip and placing on the die: by the operator") for m in r_hand.manual)
+    assert len(r_hand.folds) == 1 and abs(r_hand.folds[0].error_deg) <= 1.0
+    r_cup = rehearse_plan(FabPlan(pieces=(carried,), tooling=tooling), media=False).pieces[0]
+    assert r_cup.verdict == "fail" and any(r.startswith("grip") for r in r_cup.reasons), r_cup.reasons

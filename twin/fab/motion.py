@@ -43,11 +43,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from twin.constants import GRAVITY
+from twin.fab.grip import force_balance
 from twin.fab.krl import krl_name
 from twin.fab.poses import (MIN_TCP_RADIUS_M, MarkingLayout, MarkSetup, _arm, _radial, _rot2, _wrap,  # noqa: F401
                             _yaw_of, marking_layout, quat_axis, quat_mul, reach_violations, tool_down, wrist_excess)
-from twin.records.cell import cell_geometry
+from twin.records.cell import GRIP_SAFETY_FACTOR, cell_geometry
 from twin.records.fab import Frame, IOEvent, MotionPlan, Move, PiecePlan, RSISegment
 from twin.stock.geometry import polygon_area
 
@@ -91,8 +91,11 @@ class CellFrames:
         lin_vel, lin_acc: approach LIN speed (m/s) and acceleration (m/s^2).
         contact_vel: LIN speed for the last millimetres and the marking contact (m/s).
         stroke_vel: punch speed during the stroke (m/s).
-        vacuum_hold_N: suction holding force (N) (60 kPa on a 40 mm cup ~75 N, DESIGN.md).
-        grip_safety: safety factor on the holding force when choosing carry accelerations.
+        vacuum_hold_N: suction holding force (N): ΔP · A · η of the end effector's cup
+            (:meth:`twin.records.cell.CellGeometry.holding_force`, the twin's value too).
+        grip_safety: safety factor on the holding force when choosing carry accelerations; a
+            piece the cup cannot lift with it at the slowest carry acceleration is laid on the
+            die by the operator (the twin's grip check: pull-off ``F_h ≥ S·m·(g + a)``).
         dwell_s: dwell at the bottom of a stroke (s).
         default_die: the die mounted in the holder at the start (its base is ``folding``);
             every die of the set sits in the same holder, shoulder tops at the die frame,
@@ -122,13 +125,15 @@ class CellFrames:
     lin_acc: float = 0.5
     contact_vel: float = 0.01
     stroke_vel: float = 0.005
-    vacuum_hold_N: float = 75.0
-    grip_safety: float = 2.0
+    vacuum_hold_N: float = cell_geometry().holding_force()
+    grip_safety: float = GRIP_SAFETY_FACTOR
     dwell_s: float = 0.5
     default_die: str = "U20"
 
 
 DEFAULT_CELL = CellFrames()
+#: The slowest carry acceleration (m/s^2) a motion plan uses with the cup.
+_MIN_CARRY_ACC = 0.1
 
 
 def _die_name(f, cell: CellFrames) -> str:
@@ -186,10 +191,25 @@ def motion_plan_for_piece(piece: PiecePlan, density: float, cell: CellFrames = D
 
     robot_folds = [f for f in piece.folds if f.robot_ok]
     mass = density * polygon_area(piece.cut) * t
-    carry_acc = max(0.1, min(cell.lin_acc, cell.vacuum_hold_N / (cell.grip_safety * max(mass, 1e-6)) - GRAVITY))
     gx, gy = piece.grip[:2] if piece.grip is not None else (0.0, 0.0)
     px, py = cell.piece_xy
     cx, cy = _centroid(piece.cut)  # the piece is laid with its centre on the nominal place
+    # carry acceleration: the largest (<= lin_acc, up and sideways alike) the cup holds the piece
+    # with by the twin's force balance (pull-off, slip, peel about the cup's rim)
+    com_offset = math.hypot(gx - cx, gy - cy)
+
+    def grip_balance(acc: float):
+        return force_balance(mass, acc, acc, cell.vacuum_hold_N, com_offset, safety=cell.grip_safety)
+
+    carry_acc, slowest = cell.lin_acc, grip_balance(_MIN_CARRY_ACC)
+    too_heavy = not slowest.held
+    if too_heavy:
+        carry_acc = _MIN_CARRY_ACC
+    elif not grip_balance(carry_acc).held:
+        lo, hi = _MIN_CARRY_ACC, cell.lin_acc
+        for _ in range(30):
+            lo, hi = ((lo + hi) / 2, hi) if grip_balance((lo + hi) / 2).held else (lo, (lo + hi) / 2)
+        carry_acc = lo
     die_yaw = _radial(fold_base, (0.0, 0.0))  # the cup's TCP z on the die: radial, outward
 
     suction = next(fr for fr in cell.tools if fr.name == "SUCTION")
@@ -368,6 +388,7 @@ def motion_plan_for_piece(piece: PiecePlan, density: float, cell: CellFrames = D
                                   cell.dwell_s))
             add("lin", "PUNCH", fold_base, (xs, 0.0, t + cell.clearance), qp, comment="retract")
 
+    by_operator = ""  # why the operator lays the piece on the die, if the cup cannot
     if robot_folds:
         ordered = robot_folds  # the plan's fold order
         mirrored = ordered[0].direction == "mountain"
@@ -383,12 +404,21 @@ def motion_plan_for_piece(piece: PiecePlan, density: float, cell: CellFrames = D
                 c_ = placement(f, m_, None)[2]
             if not placement(f, m_, c_)[4]:
                 unreached.append(piece.folds.index(f) + 1)
-        if unreached:
+        if too_heavy:
+            unreached = [piece.folds.index(f) + 1 for f in ordered]
+            moved = [m for m in moved if not m.startswith("gripping:")]
+            moved.append(f"handling by hand: the cup cannot carry the piece ({mass:.2f} kg, centre of mass "
+                         f"{com_offset * 1e3:.0f} mm off the cup) even at {_MIN_CARRY_ACC:g} m/s^2: "
+                         + "; ".join(slowest.reasons) + "; the operator lays the piece on the die for each fold, "
+                         "the robot presses")
+            by_operator = moved[-1].removeprefix("handling by hand: ")
+        elif unreached:
             moved = [m for m in moved if not m.startswith("gripping:")]
             moved.append(f"handling by hand: the cup cannot lay the piece on the die for fold"
                          f"{'s' if len(unreached) > 1 else ''} {', '.join(map(str, unreached))} (its grip point "
                          f"lies beyond the arm with the fold on the die, either way round, shifted along the die "
                          f"too); the operator lays the piece on the die for each fold, the robot presses")
+            by_operator = moved[-1].removeprefix("handling by hand: ")
         if _die_name(ordered[0], cell) != mounted:
             mounted = _die_name(ordered[0], cell)
             die_change(mounted)  # before the first grip, the robot at home
@@ -482,4 +512,6 @@ def motion_plan_for_piece(piece: PiecePlan, density: float, cell: CellFrames = D
         home=HOME_AXES,
         comment=comment + "".join(f"\n{x}" for x in mark_notes + moved),
         notes=tuple(mark_notes + moved),
+        handling="operator" if by_operator else "robot",
+        handling_reason=by_operator,
     )

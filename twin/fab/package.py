@@ -194,7 +194,8 @@ def write_package(plan: FabPlan, ff: FormFound | None, bolts: list[Bolt], out: s
         # the motion plans' handling notes (a piece laid elsewhere on the station, marks by hand) go
         # into the plan too, for the workshop and the rehearsal
         plan = dataclasses.replace(plan, pieces=tuple(
-            dataclasses.replace(p, notes=p.notes + tuple(n for n in mp.notes if n not in p.notes)) if mp.notes else p
+            dataclasses.replace(p, notes=p.notes + tuple(n for n in mp.notes if n not in p.notes),
+                                handling=mp.handling, handling_reason=mp.handling_reason)
             for p, mp in zip(plan.pieces, motions)))
         write_json_atomic(tmp / "plan.json", plan.to_dict())
         for p, mp in zip(plan.pieces, motions):

@@ -6,7 +6,8 @@ the layer every stage may import:
 * station frames, die pose and robot base: ``scenes/fabrication_cell/cell.toml``
   (:data:`CELL_TOML`), read by :func:`load_cell` into a :class:`CellGeometry`;
 * the punch blade's length: the end effector model's ``punch_tip`` edge
-  (``models/end_effector/end_effector.xml``, :func:`punch_blade_length`), and the station
+  (``models/end_effector/end_effector.xml``, :func:`punch_blade_length`), the suction cup's
+  diameter (its ``cup`` geom, :func:`cup_diameter`) with the vacuum data below, and the station
   table's extent: the tracking station model's ``table_top`` (:func:`station_table`), so the
   models stay the only place of those numbers.
 
@@ -27,7 +28,15 @@ from twin.errors import ConfigError
 from twin.records._base import Record
 
 __all__ = ["CELL_TOML", "END_EFFECTOR_XML", "STATION_XML", "CellGeometry", "load_cell", "cell_geometry",
-           "punch_blade_length", "station_table"]
+           "punch_blade_length", "cup_diameter", "station_table", "VACUUM_DP", "SEAL_EFFICIENCY",
+           "GRIP_SAFETY_FACTOR"]
+
+#: Working vacuum of a single-stage venturi ejector (Pa), Schmalz catalogue.
+VACUUM_DP = 60e3
+#: Seal efficiency of a flat NBR cup on smooth sheet (own estimate; models/end_effector/README.md).
+SEAL_EFFICIENCY = 0.8
+#: Safety factor on the holding force for horizontal handling (Schmalz, load case I/II).
+GRIP_SAFETY_FACTOR = 2.0
 
 _ROOT = Path(__file__).resolve().parents[2]
 #: The cell's geometry file.
@@ -51,6 +60,7 @@ class CellGeometry(Record):
         die_yaw: the die frame's rotation about z (rad); the die's x axis is the fold line.
         die_length: length of the dies in the holder along the fold line (m).
         punch_blade_m: length of the punch blade's working edge (m).
+        cup_diameter_m: effective diameter of the suction cup (m).
         station_table: the station's table top ``(x0, y0, x1, y1)`` in the station frame (m).
         source: the files the values came from.
     """
@@ -65,12 +75,18 @@ class CellGeometry(Record):
     die_yaw: float
     punch_blade_m: float
     die_length: float = 0.5
+    cup_diameter_m: float = 0.040
     station_table: tuple[float, float, float, float] = (0.0, 0.0, 1.2, 0.8)
     source: str = ""
 
     def relative(self, p: tuple[float, float, float]) -> tuple[float, float, float]:
         """A world point in the robot's base frame (the robot foot is not rotated)."""
         return tuple(float(a - b) for a, b in zip(p, self.robot_base))  # type: ignore[return-value]
+
+    def holding_force(self, vacuum_level: float = 1.0) -> float:
+        """Suction holding force F_h = ΔP · A · η · v (N): :data:`VACUUM_DP` on the cup's area,
+        :data:`SEAL_EFFICIENCY`, vacuum level ``v`` (1 = nominal)."""
+        return VACUUM_DP * math.pi * (self.cup_diameter_m / 2) ** 2 * SEAL_EFFICIENCY * vacuum_level
 
 
 def _geoms(path: Path, what: str):
@@ -113,6 +129,22 @@ def punch_blade_length(path: str | Path = END_EFFECTOR_XML) -> float:
             raise ConfigError(f"{path}: geom punch_tip has fromto={g.get('fromto')!r}; expected six numbers "
                               "spanning the blade's edge")
     raise ConfigError(f"{path}: no geom named punch_tip (the punch blade's edge)")
+
+
+def cup_diameter(path: str | Path = END_EFFECTOR_XML) -> float:
+    """Diameter (m) of the suction cup: twice the radius of the end effector model's ``cup`` cylinder."""
+    path = Path(path)
+    for g in _geoms(path, "end effector"):
+        if g.get("name") == "cup":
+            try:
+                size = [float(x) for x in (g.get("size") or "").split()]
+            except ValueError:
+                size = []
+            if g.get("type") == "cylinder" and len(size) == 2 and size[0] > 0:
+                return 2.0 * size[0]
+            raise ConfigError(f"{path}: geom cup has type={g.get('type')!r} size={g.get('size')!r}; expected a "
+                              "cylinder (radius, half-height)")
+    raise ConfigError(f"{path}: no geom named cup (the suction cup)")
 
 
 def _vec3(tab: dict, key: str, where: str) -> tuple[float, float, float]:
@@ -158,8 +190,9 @@ def load_cell(path: str | Path = CELL_TOML, end_effector: str | Path = END_EFFEC
         die_yaw=math.radians(_num(f, "die_yaw_deg", f"{path} [folding_station]")),
         die_length=_num(f, "die_length", f"{path} [folding_station]"),
         punch_blade_m=punch_blade_length(end_effector),
+        cup_diameter_m=cup_diameter(end_effector),
         station_table=station_table(station),
-        source=f"{path.name}; punch blade: {Path(end_effector).name} geom punch_tip; table: "
+        source=f"{path.name}; punch blade, cup: {Path(end_effector).name} geoms punch_tip, cup; table: "
                f"{Path(station).name} geom table_top",
     )
 

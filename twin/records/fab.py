@@ -221,6 +221,9 @@ class PiecePlan(Record):
             (bolt sizes per joint); empty: every hole is ``hole_diameter``.
         stock_id: the inventory piece this one is cut from when ``piece_id`` is a placement key
             of a fragment (``"P001#1/2"``), else ``None`` (``piece_id`` is the inventory id).
+        handling: ``"robot"`` (the cup carries the piece to the die) or ``"operator"`` (it is laid
+            on the die by hand for each fold; the robot presses), from the motion plan;
+            ``handling_reason`` says why.
     """
 
     SCHEMA = "twin.piece_plan/1"
@@ -241,6 +244,8 @@ class PiecePlan(Record):
     notes: tuple[str, ...] = ()
     stock_id: str | None = None
     drill_diameters: tuple[float, ...] = ()
+    handling: str = "robot"
+    handling_reason: str = ""
 
 
 #: The brief's name for a per-piece plan.
@@ -401,6 +406,9 @@ class MotionPlan(Record):
         notes: what the workshop must know beyond the moves: a piece laid elsewhere on the
             station or marked in two set-ups so the arm reaches it, marks left to the operator
             (each with its reason).
+        handling: who lays the piece on the die: ``"robot"`` (the cup carries it) or
+            ``"operator"`` (the cup cannot: beyond the arm, or too heavy for its force balance;
+            the robot presses); ``handling_reason`` says why.
     """
 
     SCHEMA = "twin.motion_plan/1"
@@ -415,3 +423,5 @@ class MotionPlan(Record):
     home: tuple[float, float, float, float, float, float] | None = None
     comment: str = ""
     notes: tuple[str, ...] = ()
+    handling: str = "robot"
+    handling_reason: str = ""

@@ -4,15 +4,8 @@ Holding force (models/end_effector/README.md): F_h = ΔP · A · η · v, with �
 (ejector vacuum), A = π (0.040 m / 2)², η = 0.8 (seal efficiency) and v ∈ [0, 1] the vacuum
 level (1 = nominal; a leaking seal or a weak pump is v < 1): 60.3 N at v = 1.
 
-Force balance for a cup on top of a horizontal sheet of mass m carried with peak vertical
-acceleration a_z (up positive) and horizontal acceleration a_h (Schmalz, *Vacuum
-Technology* catalogue, load cases I and II; safety factor S, 2 for horizontal handling):
-
-* pull-off:  F_h ≥ S · m (g + a_z)
-* slip:      μ (F_h − m (g + a_z)) ≥ S · m · a_h           (μ = 0.5, NBR cup on dry sheet)
-* peel:      (F_h − m (g + a_z)) · r_cup ≥ S · m (g + a_z) · d   (d = horizontal offset of the
-                                                            centre of mass from the cup; the sheet
-                                                            tips the cup about its rim)
+Force balance (pull-off, slip, peel; Schmalz load cases I and II): :func:`twin.fab.grip.force_balance`,
+the same check the motion plan applies.
 
 The simulation (:func:`simulate_grip`) carries the sheet (real panel masses, free joint)
 with a cup driven kinematically along the TCP path — positions and, with ``rot``, the
@@ -36,26 +29,23 @@ import numpy as np
 
 from twin.constants import GRAVITY
 from twin.errors import SimulationError
+from twin.fab.grip import CUP_FRICTION, GripBalance, force_balance
+from twin.records.cell import GRIP_SAFETY_FACTOR, SEAL_EFFICIENCY, VACUUM_DP, cell_geometry
 
 __all__ = ["VACUUM_DP", "CUP_DIAMETER", "SEAL_EFFICIENCY", "CUP_FRICTION", "SAFETY_FACTOR",
            "holding_force", "GripBalance", "force_balance", "path_balance", "GripResult", "simulate_grip",
            "cup_path"]
 
-#: Working vacuum of a single-stage venturi ejector (Pa), Schmalz catalogue.
-VACUUM_DP = 60e3
-#: Suction cup effective diameter (m).
-CUP_DIAMETER = 0.040
-#: Seal efficiency of a flat NBR cup on smooth sheet (own estimate).
-SEAL_EFFICIENCY = 0.8
-#: Friction coefficient cup/sheet, dry (Schmalz: 0.5 dry, 0.1-0.2 oily).
-CUP_FRICTION = 0.5
+#: Vacuum, cup and seal: one place for the twin and the robot programs (twin.records.cell;
+#: the cup's diameter is the end effector model's ``cup`` geom).
+CUP_DIAMETER = cell_geometry().cup_diameter_m
 #: Compliant lip of the cup (m): contact and vacuum act within it (geom margin, gap 0).
 CUP_LIP = 0.001
 #: The rubber lip is compliant: MuJoCo's default-soft contact (time constant 20 ms).  A stiff
 #: cup contact would hold the sheet exactly at the margin's edge, where adhesion loses contact.
 CUP_SOLREF = (0.02, 1.0)
-#: Safety factor for horizontal handling (Schmalz).
-SAFETY_FACTOR = 2.0
+#: Safety factor for horizontal handling (Schmalz; twin.records.cell).
+SAFETY_FACTOR = GRIP_SAFETY_FACTOR
 #: Adhesion seal (numerical parameters, models/end_effector/README.md): the lip is a centre
 #: and a ring of contact spheres of radius LIP_BALL with margin CUP_LIP; within the outer
 #: ADHESION_GAP_FRACTION of the margin a contact carries adhesion but no repulsion, so the
@@ -71,37 +61,7 @@ def holding_force(vacuum_level: float = 1.0) -> float:
     """F_h = ΔP · A · η · v (N)."""
     if not (0.0 <= vacuum_level <= 1.5):
         raise SimulationError(f"vacuum level {vacuum_level!r} out of range; valid 0 .. 1.5 (1 = nominal)")
-    return VACUUM_DP * math.pi * (CUP_DIAMETER / 2) ** 2 * SEAL_EFFICIENCY * vacuum_level
-
-
-@dataclass(frozen=True)
-class GripBalance:
-    """The force balance: ``held`` and the three utilisations (required / available; ≤ 1 holds)."""
-
-    held: bool
-    pull_off: float
-    slip: float
-    peel: float
-    reasons: tuple[str, ...] = ()
-
-
-def force_balance(mass: float, a_z: float, a_h: float, holding: float, com_offset: float = 0.0,
-                  mu: float = CUP_FRICTION, safety: float = SAFETY_FACTOR) -> GripBalance:
-    """Check a grip (module docstring).  SI: kg, m/s², N, m."""
-    w = mass * (GRAVITY + max(a_z, -GRAVITY))
-    pull = safety * w / holding if holding > 0 else math.inf
-    spare = holding - w
-    slip = (safety * mass * a_h / (mu * spare)) if spare > 0 else (math.inf if a_h > 0 else (0.0 if spare == 0 else math.inf))
-    peel = (safety * w * com_offset / (spare * CUP_DIAMETER / 2) if spare > 0
-            else (0.0 if com_offset == 0 else math.inf))
-    reasons = []
-    if pull > 1:
-        reasons.append(f"grip drop: vacuum holds {holding:.1f} N < {safety:g} x {w:.1f} N (weight x (g + a_z) x S)")
-    if slip > 1:
-        reasons.append(f"grip slip: friction {mu:g} x {max(spare, 0):.1f} N < {safety:g} x {mass * a_h:.1f} N (m a_h x S)")
-    if peel > 1:
-        reasons.append(f"grip peel: centre of mass {com_offset * 1000:.0f} mm off the cup")
-    return GripBalance(held=not reasons, pull_off=pull, slip=slip, peel=peel, reasons=tuple(reasons))
+    return cell_geometry().holding_force(vacuum_level)
 
 
 @dataclass

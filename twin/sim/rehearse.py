@@ -23,7 +23,10 @@ Per piece (a :class:`~twin.records.fab.PiecePlan`):
    balance with safety factor 2 (the path's angular acceleration on the piece's inertia
    about the cup included); the carried sheet meets the cell's tables and die on the way
    (a contact before the final lowering is a collision).  Of the grip/place yaws that
-   reach, the one whose transport turns the wrist (A4–A6) least is used.
+   reach, the one whose transport turns the wrist (A4–A6) least is used.  A piece fab's motion
+   plan leaves to the operator (``PiecePlan.handling == "operator"``: beyond the arm with the
+   fold on the die, or too heavy for the same force balance, :mod:`twin.fab.grip`) is not
+   gripped; ``manual`` names the step and fab's reason, and the folds are rehearsed.
 5. **place** on the die with the fold line along the die (reachability, collisions).
 6. **fold** — the punch TCP along the fold line (reachability of first contact and the
    bottom of the stroke); the fold is pressed with the planned stroke (+ any injected
@@ -282,11 +285,15 @@ def rehearse_piece(ctx: _Ctx, pp: PiecePlan, first: bool) -> PieceRehearsal:
     # round for the fold line on the die; the piece turns with the cup, so the cup's yaw on
     # the die follows from the one at the grip
     attempt_reasons: list[list[str]] = []
+    manual: list[str] = []
+    # fab's motion plan leaves the piece to the operator (beyond the arm with the fold on the die,
+    # or too heavy for the cup's force balance): no grip to rehearse, the robot presses
+    by_operator = pp.handling == "operator"
     q_grip = q_place = q_up = q_die_up = None
     yaw_d, pos_d = yaw_d0, None
     found = []  # (wrist turn rad, poses appended, the pose set)
     n0 = len(ctx.poses)
-    for psi_g in _yaw_candidates(g_world):
+    for psi_g in ([] if by_operator else _yaw_candidates(g_world)):
         for flip in (0.0, math.pi):
             rs: list[str] = []
             yd = yaw_d0 + flip
@@ -320,7 +327,10 @@ def rehearse_piece(ctx: _Ctx, pp: PiecePlan, first: bool) -> PieceRehearsal:
         ctx.poses[n0:] = poses
         q_grip, q_up, q_die_up, q_place, yaw_d, pos_d = best
     if q_place is None:
-        reasons.extend(min(attempt_reasons, key=len) if attempt_reasons else ["unreachable: grip"])
+        if by_operator:
+            manual.append(f"grip and placing on the die: by the operator ({pp.handling_reason or 'the plan says so'})")
+        else:
+            reasons.extend(min(attempt_reasons, key=len) if attempt_reasons else ["unreachable: grip"])
         pos_d = die + [0, 0, t / 2] - _rz(yaw_d0) @ np.array([mid[0], mid[1], 0.0])
     mass = mat.density * poly.area * t
     if q_grip is not None and q_up is not None and q_die_up is not None and q_place is not None:
@@ -390,7 +400,6 @@ def rehearse_piece(ctx: _Ctx, pp: PiecePlan, first: bool) -> PieceRehearsal:
             reasons.append("grip: force balance with safety factor "
                            f"{SAFETY_FACTOR:g} fails ({'; '.join(bal.reasons)})")
     # 5./6. folds
-    manual: list[str] = []
     folds_out = rehearse_folds(ctx, pp, mat, t, cut, die, reasons, notes, manual)
     clear = min((ctx.robot.min_clearance(q) for q in ctx.poses), default=None)
     try:

@@ -27,6 +27,7 @@ import math
 import numpy as np
 
 from twin.errors import SimulationError
+from twin.records.cell import cell_geometry
 from twin.records.sim import FoldReport
 from twin.sim.poses import _down_quat, _reach, _rz, _yaw_candidates
 
@@ -35,8 +36,8 @@ __all__ = ["ANGLE_TOL_DEG", "SEAT_TOL_DEG", "PUNCH_BLADE_M", "rehearse_folds", "
 #: A whole-piece fold whose loaded angle is further than this from the stroke formula did not
 #: seat like the test strip (the strip follows the formula within 0.05 deg): noted.
 SEAT_TOL_DEG = 0.5
-#: Length of the punch blade (models/end_effector) for plans without strokes.
-PUNCH_BLADE_M = 0.12
+#: Length of the punch blade for plans without strokes (the end effector model's ``punch_tip``).
+PUNCH_BLADE_M = cell_geometry().punch_blade_m
 ANGLE_TOL_DEG = 1.0
 
 
