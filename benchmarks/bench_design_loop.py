@@ -141,6 +141,13 @@ def small_run(scene_path: str, pop: int, gen: int, workers: int, seed: int = 0, 
         n = len(cands)
         feasible = sum(c.feasible for c in cands)
         worker_wall = sum(c.seconds for c in cands)
+        # what the run found, independent of timing and completion order
+        import hashlib
+
+        found = sorted((json.dumps([round(v, 12) for v in c.genome]),
+                        json.dumps({k: (round(v, 9) if np.isfinite(v) else None) for k, v in c.objectives.items()}))
+                       for c in cands)
+        signature = hashlib.sha1(json.dumps(found).encode()).hexdigest()
         # a repeated design points at the files of the candidate that first evaluated it
         repeats = sum(1 for c in cands if c.files.get("structure")
                       and Path(c.files["structure"]).parent.name != f"p0g{c.gen:03d}i{c.idx:03d}")
@@ -153,7 +160,7 @@ def small_run(scene_path: str, pop: int, gen: int, workers: int, seed: int = 0, 
         pstats.Stats(prof, stream=sys.stderr).sort_stats("cumulative").print_stats(40)
     return {"evaluated": n, "feasible": feasible, "wall_s": wall, "cpu_s": cpu, "per_eval_wall_s": wall / n,
             "per_eval_cpu_s": cpu / n, "eval_wall_sum_s": worker_wall, "report_s": report, "files_mb": files_mb,
-            "repeated": repeats,
+            "repeated": repeats, "signature": signature,
             "workers": workers}
 
 
@@ -208,6 +215,8 @@ def main() -> None:
                      ("per_eval_cpu_s", "CPU s per candidate"), ("report_s", "report s"), ("files_mb", "solution files MB")):
         old = rb.get(k)
         print(f"  {label:26s} {'' if old is None else f'{old:8.3f}':>8s} {r[k]:8.3f}  {_ratio(old, r[k])}")
+    if rb:
+        print("  same genomes and objectives as the baseline: " + ("yes" if rb.get("signature") == r["signature"] else "NO"))
     print(f"extrapolated 48 x 20 run ({48 * 20} evaluations, {r['workers']} workers): "
           f"{48 * 20 * r['per_eval_wall_s'] / 60:.1f} min wall"
           + (f" (baseline {48 * 20 * rb['per_eval_wall_s'] / 60:.1f} min)" if rb else "")
