@@ -30,7 +30,7 @@ from pathlib import Path
 from twin.errors import FabricationError
 from twin.fab.bending import angle_for_stroke, stroke_from_flange_angle
 from twin.fab.folds import plan_fold
-from twin.fab.springback import compensate, default_table
+from twin.fab.springback import default_table
 from twin.fab.tooling import DEFAULT_TOOLING, DIE_SET, make_tooling
 from twin.stock.materials import get_material
 
@@ -105,7 +105,6 @@ def canopy(layout_dir: Path | None = None) -> dict:
     1 mm in 3D (the plan's pairing on the form-found mesh), every DXF read back by ezdxf with a
     clean audit."""
     import collections
-    import json
 
     import ezdxf
     from shapely.geometry import Polygon

@@ -1,6 +1,5 @@
 """DXF files read back with ezdxf: layers, geometry in mm, labels, zero audit errors."""
 
-import math
 
 import ezdxf
 import pytest

@@ -16,7 +16,7 @@ from shapely.geometry import Point, Polygon
 
 from twin.cli import main
 from twin.errors import FabricationError
-from twin.fab.package import find_solution, load_sources
+from twin.fab.package import load_sources
 from twin.fab.plan import HOLE_PAIR_TOLERANCE, PieceSource, build_plan, joint_geometry, joint_holes
 from twin.records import FabPlan, MotionPlan
 from twin.records.formfind import FormFound

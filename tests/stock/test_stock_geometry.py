@@ -163,7 +163,6 @@ def test_chords_inside_matches_shapely(poly, ts):
     if np.hypot(*(p - q)) < 1e-6:
         return
     ours = bool(pq.chords_inside(p[None], q[None])[0])
-    seg = shapely.LineString([p, q])
     inner = shapely.LineString([p + 1e-6 * (q - p), q - 1e-6 * (q - p)])
     if P.covers(inner):
         assert ours

@@ -7,7 +7,6 @@ import math
 
 import numpy as np
 import pytest
-from numpy.testing import assert_allclose
 
 from twin.errors import ScanError
 from twin.records import Piece

@@ -219,14 +219,12 @@ class RSIController:
             except RSIProtocolError:
                 continue
             late_match |= tg.ipoc == ipoc
-        reason = ""
         if match is not None:
             outcome = "ok"
             try:
                 self._take(match)
-            except RSIProtocolError as exc:
+            except RSIProtocolError:  # parsed, but its corrections are not usable: counted as malformed
                 outcome = "malformed"
-                reason = str(exc)
         else:
             outcome = "late" if late_match else "wrong_ipoc" if saw_wrong else "malformed" if saw_bad else "missing"
         if self.cfg.onlysend:

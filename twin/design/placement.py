@@ -33,7 +33,6 @@ too): consumed stock area weighted by type, ``sum area_i (1 + TYPE_COST[type_i])
 
 from __future__ import annotations
 
-import math
 from bisect import bisect_right
 from dataclasses import dataclass
 from typing import Sequence

@@ -39,7 +39,6 @@ def bernstein_knots(degree: int, n: int | None = None) -> tuple[float, ...]:
 def _basis(knots: np.ndarray, p: int, n: int, t: np.ndarray, nder: int = 2) -> list[np.ndarray]:
     """Dense B-spline basis ``N_{i,p}(t)`` and derivatives up to ``nder``: list of (m, n)."""
     t = np.asarray(t, dtype=float)
-    m = t.shape[0]
     nk = len(knots)
     # degree 0: half-open spans, the last non-empty span closed at its right end
     N0 = ((knots[None, :-1] <= t[:, None]) & (t[:, None] < knots[None, 1:])).astype(float)

@@ -260,7 +260,7 @@ def thickness_message(loc: str, thickness: object, tooling: Tooling) -> str:
     t_lo, t_hi = thickness_range(tooling)
     hint = ""
     if isinstance(thickness, (int, float)) and thickness >= 0.1:
-        hint = f" (millimetres given as metres? 1 mm is 0.001)"
+        hint = " (millimetres given as metres? 1 mm is 0.001)"
     shown = f"{thickness:g} m" if isinstance(thickness, (int, float)) else repr(thickness)
     return (f"{loc}thickness {shown} is out of range for die opening V = {tooling.die_v * 1e3:g} mm; "
             f"valid {t_lo:.3g}-{t_hi:.3g} m ({t_lo * 1e3:.3g}-{t_hi * 1e3:.3g} mm, V/{MAX_V_OVER_T:g} .. V/{MIN_V_OVER_T:g}){hint}")

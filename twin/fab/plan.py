@@ -38,7 +38,6 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from pathlib import Path
 from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
@@ -203,7 +202,7 @@ def joint_geometry(ff: FormFound, d0: float | None = None,
     narrow for any bolt, or a joint where no hole fits, raises FabricationError naming both
     pieces — or, with ``unbolted`` a list, is appended to it as ``(piece, neighbour, reason)``
     (a joint is never left without bolts silently)."""
-    from shapely.geometry import Point, Polygon
+    from shapely.geometry import Polygon
 
     flap_folds: list[FlapFold] = []
     edge_owner: dict[tuple, list[tuple[int, int, int, int]]] = {}

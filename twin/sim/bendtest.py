@@ -134,7 +134,6 @@ def bend_test(metal: str, thickness: float, stroke: float, tooling: Tooling | No
     fq = model.jnt_qposadr[fold.id]
     fdof = model.jnt_dofadr[fold.id]
     tl = _tooling(tooling)
-    tip = model.geom("punch_tip").id
     mocap = model.body("punch").mocapid[0]
     ri = info["inside_radius"]
     z_contact = thickness + ri
@@ -143,7 +142,6 @@ def bend_test(metal: str, thickness: float, stroke: float, tooling: Tooling | No
     dt = model.opt.timestep
     t_press = max(0.5, 1.875 * (z0 - z_end) / speed)
     phases = [("settle", 0.1), ("press", t_press), ("hold", 0.15), ("retract", 0.3), ("settle2", 0.35)]
-    force = np.zeros(6)
     fsum, nf = 0.0, 0
     loaded = None
     steps = 0

@@ -71,7 +71,6 @@ def solve_ik(model, data, site_id: int, qadr: np.ndarray, dofadr: np.ndarray, lo
         quat = quat / n
     if not np.all(np.isfinite(pos)):
         raise IKError(f"target position {pos.tolist()} is not finite")
-    nj = len(qadr)
     jacp = np.zeros((3, model.nv))
     jacr = np.zeros((3, model.nv))
     best: IKResult | None = None

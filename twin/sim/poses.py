@@ -8,8 +8,12 @@ joint limit, collision) to a list of reasons; the rehearsal steps (:mod:`twin.si
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from twin.sim.rehearse import _Ctx
 
 __all__ = ["_rz", "_quat_z", "_quat_mat", "_down_quat", "_seed", "_reach", "_yaw_candidates"]
 

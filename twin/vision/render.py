@@ -18,7 +18,7 @@ from typing import Iterable, Sequence
 import numpy as np
 
 from twin.errors import ConfigError
-from twin.records.vision import CameraModel, FrameTruth, PieceTruth, Pose
+from twin.records.vision import CameraModel, FrameTruth, PieceTruth
 from twin.vision.camera import distortion_maps, matrix_pose, project_points, pyrender_camera, station_T_camera, with_pose
 from twin.vision.markers import label_image, label_size, marker_object_points
 from twin.vision.station import LABEL_THICKNESS, NOMINAL_THICKNESS, Placement, StationConfig, load_station

@@ -291,7 +291,7 @@ class ProjectiveSolver:
                 Y[slot] = yv
                 rho[slot] = 1.0 / sy
                 order.append(slot)
-            x, xF, E, g, b = xn, xnF, En, gn, bn
+            x, xF, E, g = xn, xnF, En, gn
             mv = float(np.abs(g * inv_d).max())
             hist.append((it, E, mv))
             energies.append(E)

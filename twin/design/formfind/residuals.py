@@ -82,8 +82,6 @@ def flap_polygon(a: np.ndarray, b: np.ndarray, width: float, side: float) -> np.
 
 def cut_polygons(built: Built, P: np.ndarray):
     """Per piece the shapely polygon of its cut outline: faces' union plus overlap flaps."""
-    from shapely.geometry import Polygon
-    from shapely.ops import unary_union
 
     memo = getattr(built, "_cut_memo", None)  # the stop test, the residuals and the record ask alike
     if memo is not None and memo[0].shape == P.shape and np.array_equal(memo[0], P):
@@ -192,7 +190,6 @@ def exact_violations(built: Built, P: np.ndarray, pieces=None) -> list[int]:
 
 def residuals(built: Built, P: np.ndarray, exact_boundary: bool = True) -> dict:
     """All residuals of points ``P`` (N, 3) for ``built`` (see the module docstring)."""
-    from shapely.geometry import Polygon
 
     m = built.model
     faces = [tuple(f) for f in m.faces]

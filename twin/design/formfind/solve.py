@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -23,6 +24,9 @@ from twin.design.formfind.projective import ProjectiveSolver, SolveResult, StopR
 from twin.design.formfind.residuals import concave_pieces, exact_violations, fast_check, planarity, residuals
 from twin.design.formfind.system import GoalSystem
 from twin.errors import FormFindingError
+
+if TYPE_CHECKING:
+    from twin.records.formfind import FormFound
 
 __all__ = ["FormResult", "form_find", "to_record", "SOLVERS", "STOPS"]
 
