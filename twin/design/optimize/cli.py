@@ -255,7 +255,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--gen", type=int, default=20)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--algorithm", default="nsga2", choices=["nsga2", "rnsga2", "nsga3", "moead"])
-    p.add_argument("--formfind-seconds", type=float, default=5.0, help="form-finding budget per candidate")
+    p.add_argument("--formfind-seconds", type=float, default=None,
+                   help="wall-clock budget of a candidate's form-finding (s); default: the iteration cap alone, "
+                        "so results do not depend on the machine's load")
     p.add_argument("--out", required=True, help="run directory")
     _pref_args(p)
     p.set_defaults(func=_cmd_run)

@@ -31,7 +31,7 @@ def run(ctx) -> None:
             import shutil
 
             shutil.rmtree(out)
-        ev = DesignEvaluator(str(root / f"{name}.toml"), seed=ctx.seed, formfind_seconds=3.0 if ctx.quick else 5.0)
+        ev = DesignEvaluator(str(root / f"{name}.toml"), seed=ctx.seed)
         a = run_loop(ev, out, RunConfig(pop=pop, gen=gen, seed=ctx.seed), workers=2)
         a.set_meta("evaluator", {"scene_path": ev.scene_path, "stock": ev.stock, "seed": ev.seed,
                                  "formfind_seconds": ev.formfind_seconds})

@@ -95,7 +95,10 @@ class DesignEvaluator:
     Attributes:
         scene_path: scene TOML; stock: stock file, inventory or preset (default: the scene's).
         seed: run seed (grouping tie-breaks).
-        formfind_seconds: form-finding budget per candidate.
+        formfind_seconds: wall-clock budget of a candidate's form-finding (s); ``None``
+            (default): the iteration cap alone (600 fast-mode iterations, ~1 s), so a
+            candidate's result does not depend on the machine's load (a wall-clock stop
+            made the same genome end differently on a busy machine).
         write_files: write each candidate's layout/meshgraph/formfound/structure/params
             JSON (compact); pictures and ``formfound.obj`` are written for the reported
             solutions only (:func:`twin.design.optimize.report.write_report`).
@@ -104,7 +107,7 @@ class DesignEvaluator:
     scene_path: str
     stock: str | None = None
     seed: int = 0
-    formfind_seconds: float = 5.0
+    formfind_seconds: float | None = None
     write_files: bool = True
     objectives: tuple[str, ...] = OBJECTIVES
     constraints: tuple[str, ...] = CONSTRAINTS
