@@ -384,7 +384,7 @@ def test_split_at_a_station_fills_what_no_whole_length_lane_count_can():
 
     sc = load_scene(ROOT / "scenes" / "arch.toml")
     pieces = _split_stock()
-    base = GroupingParams(corrugations=1, allow_partition=False)
+    base = GroupingParams(corrugations=1, allow_partition=False, split_at=())
     with pytest.raises(DesignInfeasible, match="corrugation 0 cannot be filled"):
         group(sc, pieces, None, base)
     params = replace(base, split_at=(0.25, 0.5, 0.75))
@@ -467,7 +467,7 @@ def test_stock_memo_follows_the_stock_content():
 
 def test_group_complete_pass_runs_within_its_budget_and_still_reports():
     sc = load_scene(ROOT / "scenes" / "arch.toml")
-    base = GroupingParams(corrugations=1, allow_partition=False)
+    base = GroupingParams(corrugations=1, allow_partition=False, split_at=())  # infeasible without splits
     msgs = []
     for nodes in (0, 400):
         with pytest.raises(DesignInfeasible) as e:

@@ -142,3 +142,32 @@ def test_per_scene_cache_is_keyed_by_the_scene_object(arch):
     edge = ss.points(np.zeros(201), np.linspace(0, 1, 201))
     dist = np.min(np.linalg.norm(Va[:, None, :] - edge[None], axis=-1), axis=1)
     assert len(gc.anchors) >= 4 and np.all(dist < 0.3)
+
+
+def test_a_split_layout_gives_a_graph_that_form_finds():
+    """A corrugation that changes its lane count at a station (the grouping's split): the mesh
+    graph joins the pieces across the transition on every seam it crosses, neighbour edges
+    coincide in 3D, and the form-finding converges on it (planarity, no boundary violation)."""
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from test_design_grouping import _split_stock
+
+    from twin.design.formfind.bridge import form_find_graph
+
+    sc = load_scene(ROOT / "scenes" / "arch.toml")
+    pieces = _split_stock()
+    L = group(sc, pieces, None, GroupingParams(corrugations=1, allow_partition=False))  # splits by default
+    assert any(L.stats["splits"])
+    g = build_mesh_graph(L, sc, {p.id: p.outline for p in pieces})
+    V = np.asarray(g.vertices_3d)
+    for e in g.neighbour_edges:
+        np.testing.assert_allclose(V[list(e.a)], V[list(e.b)], atol=1e-9)
+    # every piece touches another one: no piece hangs loose at the transition
+    touched = {g.vertex_piece[v] for e in g.neighbour_edges for v in (*e.a, *e.b)}
+    assert touched == set(range(len(g.pieces)))
+    joints = [e for e in g.neighbour_edges if e.kind == "joint"]
+    assert len(joints) > sum(max(len(row) - 1, 0) for row in L.strips)  # transition joints added
+    ff, res = form_find_graph(g, sc)
+    assert ff.residuals["max_planarity_mm"] <= 0.5 and ff.residuals["boundary_violations"] == 0
+    assert ff.residuals["max_edge_mismatch_mm"] <= 1.0

@@ -16,6 +16,11 @@ From a :class:`Layout` (the grouping's matrix) and its scene:
   one flank at its share of the rise) so the corrugation is there from the start;
 * fold lines inside a piece follow the span curvature: convex seen from the normal side is
   a mountain; the target bend angle is |k_a| times the distance between the face centres;
+* a corrugation split at a station (the grouping's ``split_at``: its lane count changes
+  there) joins across a *transition joint*: strips are paired by seam, not by index
+  (:func:`twin.design.analysis.neighbours`), and the wider piece's end edge gets a vertex
+  at each inner seam of the narrower strips, one joint edge per part
+  (:func:`twin.design.analysis.transitions`);
 * anchors are the vertices on supported surface edges.
 """
 
@@ -56,7 +61,7 @@ def _surface_of(scene: DesignScene) -> tuple:
 
 def build_mesh_graph(layout: Layout, scene: DesignScene, outlines: dict[str, tuple] | None = None) -> MeshGraph:
     """The :class:`MeshGraph` of ``layout`` on ``scene`` (``outlines``: piece id → stock outline)."""
-    from twin.design.analysis import seam_offset
+    from twin.design.analysis import neighbours, seam_offset, transitions
 
     ss, a_grid, tree, n_grid = _surface_of(scene)
     specs = layout.specs
@@ -69,11 +74,16 @@ def build_mesh_graph(layout: Layout, scene: DesignScene, outlines: dict[str, tup
 
     # joint stations per strip (lap centres), and each piece's mesh extent
     joints = [[p.start + p.length - ov / 2 for p in row[:-1]] for row in layout.strips]
+    lefts, rights = neighbours(specs)
+    plain = all(lefts[k] == ([k - 1] if k else []) for k in range(S))
+    # a split's transition joints are joints on the neighbouring strips' seams too
+    tends = [([sp.start] if sp.joined[0] else []) + ([sp.length] if sp.joined[1] else []) for sp in specs]
+    side_j = [[sorted(j for o in nb for j in joints[o] + tends[o]) for nb in (lefts[s], rights[s])] for s in range(S)]
     ext = []
     for s, row in enumerate(layout.strips):
         e = []
         for k, p in enumerate(row):
-            lo = 0.0 if k == 0 else joints[s][k - 1]
+            lo = specs[s].start if k == 0 else joints[s][k - 1]
             hi = specs[s].length if k == len(row) - 1 else joints[s][k]
             e.append((lo, hi))
         ext.append(e)
@@ -92,7 +102,7 @@ def build_mesh_graph(layout: Layout, scene: DesignScene, outlines: dict[str, tup
 
     for s, row in enumerate(layout.strips):
         sp = specs[s]
-        nbr = [joints[s - 1] if s > 0 else [], joints[s + 1] if s + 1 < S else []]
+        nbr = side_j[s]
         for k, p in enumerate(row):
             pi = len(keys)
             keys.append(p.key)
@@ -151,7 +161,7 @@ def build_mesh_graph(layout: Layout, scene: DesignScene, outlines: dict[str, tup
     A = np.empty(len(tau))
     B = np.empty(len(tau))
     Z = np.empty(len(tau))
-    for j in range(S + 1):
+    for j in (range(S + 1) if plain else ()):
         m = seam == j
         if not m.any():
             continue
@@ -163,7 +173,53 @@ def build_mesh_graph(layout: Layout, scene: DesignScene, outlines: dict[str, tup
         length = np.array([specs[o].length for o in own[m]])
         a = np.where((t > 1e-9) & (t >= length - 1e-9), 1.0, a)
         A[m], B[m], Z[m] = a, seam_b[j], h * seam_z[j]
+    if not plain:  # a split: each vertex on its own strip's seam, beside the strip across it at its station
+        for v in range(len(tau)):
+            s, side, t = int(own[v]), int(seam[v] - own[v]), float(tau[v])
+            across = [o for o in (lefts[s] if side == 0 else rights[s])
+                      if specs[o].start - 1e-9 <= t <= specs[o].length + 1e-9][:1]
+            ks = [s] + across
+            a = float(np.mean([np.interp(t, stations[k], a_grid) for k in ks]))
+            h = float(np.mean([np.interp(t, stations[k], depths[k]) for k in ks]))
+            if t <= 1e-9:
+                a = 0.0
+            elif t >= stations[s][-1] - 1e-9:
+                a = 1.0
+            A[v], B[v], Z[v] = a, specs[s].seam_b[side], h * seam_offset(specs[s], side == 1)
     V3 = ss.points(A, B) + ss.normals(A, B) * Z[:, None] if len(tau) else np.zeros((0, 3))
+
+    # a split's transition joints: where one strip before the split meets several after it
+    # (or the reverse), the wider piece's end edge gets a vertex at each inner seam of the
+    # narrower ones (placed where their corner is), and each part is a joint of its own
+    tjoints: list[tuple[tuple[int, int], tuple[int, int]]] = []
+    if not plain:
+        V3 = [tuple(x) for x in V3.tolist()]
+        reg: dict = {}
+        by_before: dict[int, list] = {}
+        for i, j, lo_b, hi_b in transitions(specs):
+            by_before.setdefault(i, []).append((j, lo_b, hi_b))
+        by_after: dict[int, list] = {}
+        for i, lst in by_before.items():
+            for j, lo_b, hi_b in lst:
+                by_after.setdefault(j, []).append((i, lo_b, hi_b))
+        for i, lst in by_before.items():
+            kb = len(layout.strips[i]) - 1
+            ul, ur = ends[i, kb][2], ends[i, kb][3]
+            for j, lo_b, hi_b in lst:
+                ll, lr = ends[j, 0][0], ends[j, 0][1]
+                # the joint's two ends on each side: a strip's own corner, or a new vertex on
+                # the other side's edge where this side's corner is
+                pa = [ul, ur]
+                pb = [ll, lr]
+                for side, bb in ((0, lo_b), (1, hi_b)):
+                    if abs(bb - specs[i].seam_b[side]) > 1e-12:  # inside the before piece's end edge
+                        pa[side] = _edge_vertex(v2, v_tau, vp, V3, faces, face_piece, ul, ur, bb, specs[i].seam_b,
+                                                pb[side], True, reg)
+                    if abs(bb - specs[j].seam_b[side]) > 1e-12:  # inside the after piece's start edge
+                        pb[side] = _edge_vertex(v2, v_tau, vp, V3, faces, face_piece, ll, lr, bb, specs[j].seam_b,
+                                                pa[side], False, reg)
+                tjoints.append(((pa[0], pa[1]), (pb[0], pb[1])))
+        V3 = np.asarray(V3, float)
 
     folds: list[FoldEdge] = []
     if fold_rows:
@@ -194,9 +250,12 @@ def build_mesh_graph(layout: Layout, scene: DesignScene, outlines: dict[str, tup
             a_ = ends[s, k]
             b_ = ends[s, k + 1]
             nb.append(NeighbourEdge(a=(a_[2], a_[3]), b=(b_[0], b_[1]), kind="joint", overlap=float(ov)))
-    for s in range(S - 1):
+    for ta, tb_ in tjoints:
+        nb.append(NeighbourEdge(a=ta, b=tb_, kind="joint", overlap=float(ov)))
+    pairs = [(s, s + 1) for s in range(S - 1)] if plain else [(s, j) for s in range(S) for j in rights[s]]
+    for s, s2 in pairs:
         right = sorted(side_verts.get((s, 1), []))
-        left = sorted(side_verts.get((s + 1, 0), []))
+        left = sorted(side_verts.get((s2, 0), []))
         seg_r = {(round(x[0], 6), round(y[0], 6)): (x[1], y[1]) for x, y in zip(right, right[1:]) if x[2] == y[2]}
         kind = specs[s].seam_kinds[1]
         for x, y in zip(left, left[1:]):
@@ -222,6 +281,34 @@ def build_mesh_graph(layout: Layout, scene: DesignScene, outlines: dict[str, tup
         face_piece=tuple(face_piece), face_strip=tuple(face_strip), fold_edges=tuple(folds),
         neighbour_edges=tuple(nb), anchors=tuple(sorted(anchors)), outlines=tuple(outl),
     )
+
+
+def _edge_vertex(v2, v_tau, vp, V3, faces, face_piece, va, vb, b, seam_b, twin, top: bool, reg: dict) -> int:
+    """A vertex on the end edge ``va``-``vb`` of a piece at cross parameter ``b`` (its seams
+    at ``seam_b``), at the 3D position of vertex ``twin`` (the corner it meets), put into
+    the piece's face with that edge (between the edge's vertices already there); ``reg``
+    remembers the vertices made per edge, so each is made once."""
+    f = (b - seam_b[0]) / (seam_b[1] - seam_b[0])
+    pts = reg.setdefault((va, vb), [(0.0, va), (1.0, vb)])
+    for g, v in pts:
+        if abs(g - f) < 1e-9:
+            return v
+    lo = max((p for p in pts if p[0] < f), key=lambda p: p[0])[1]
+    hi = min((p for p in pts if p[0] > f), key=lambda p: p[0])[1]
+    x = (1 - f) * np.asarray(v2[va]) + f * np.asarray(v2[vb])
+    vi = len(v2)
+    v2.append((float(x[0]), float(x[1])))
+    v_tau.append(v_tau[va])
+    vp.append(vp[va])
+    V3.append(V3[twin])
+    pts.append((f, vi))
+    for fi, face in enumerate(faces):
+        n = len(face)
+        for q in range(n):
+            if {face[q], face[(q + 1) % n]} == {lo, hi}:
+                faces[fi] = face[:q + 1] + (vi,) + face[q + 1:]
+                return vi
+    raise ValueError(f"no face has the edge {lo}-{hi}")
 
 
 def mesh_summary(g: MeshGraph) -> dict:

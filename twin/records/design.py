@@ -211,8 +211,10 @@ class GroupingParams(Record):
         split_at: span parameters (0 < a < 1) where a corrugation that no whole-length
             lane count fills may change its lane count (split at a station: one flank
             strip before, several narrower ones after, or the reverse; the transition is a
-            lapped joint across the corrugation).  Empty (the default): no splits — the mesh
-            graph does not take split layouts yet.
+            lapped joint across the corrugation; the mesh graph puts the transition joint's
+            vertices on every seam it crosses).  Default quarters of the span; a layout any
+            whole-length lane count fills is the same with or without them (checked on the
+            arch, canopy, saddle and vault3 scenes); empty: no splits.
     """
 
     SCHEMA = "twin.grouping_params/1"
@@ -246,7 +248,7 @@ class GroupingParams(Record):
     width_trim: float = 0.08
     complete: bool = True
     complete_nodes: int = 0
-    split_at: tuple[float, ...] = ()
+    split_at: tuple[float, ...] = (0.25, 0.5, 0.75)
 
 
 @dataclass(frozen=True)
