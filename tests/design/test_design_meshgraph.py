@@ -157,7 +157,7 @@ def test_a_split_layout_gives_a_graph_that_form_finds():
 
     sc = load_scene(ROOT / "scenes" / "arch.toml")
     pieces = _split_stock()
-    L = group(sc, pieces, None, GroupingParams(corrugations=1, allow_partition=False))  # splits by default
+    L = group(sc, pieces, None, GroupingParams(corrugations=1, allow_partition=False, split_at=(0.25, 0.5, 0.75)))
     assert any(L.stats["splits"])
     g = build_mesh_graph(L, sc, {p.id: p.outline for p in pieces})
     V = np.asarray(g.vertices_3d)

@@ -212,9 +212,10 @@ class GroupingParams(Record):
             lane count fills may change its lane count (split at a station: one flank
             strip before, several narrower ones after, or the reverse; the transition is a
             lapped joint across the corrugation; the mesh graph puts the transition joint's
-            vertices on every seam it crosses).  Default quarters of the span; a layout any
-            whole-length lane count fills is the same with or without them (checked on the
-            arch, canopy, saddle and vault3 scenes); empty: no splits.
+            vertices on every seam it crosses).  Empty (the default): no splits — on a
+            surface whose strips differ in length (the canopy at 8 corrugations) the two
+            sides' transition vertices still miss each other by 0.3–3.6 mm, which the
+            form-finding refuses; a uniform arch split form-finds (tests).
     """
 
     SCHEMA = "twin.grouping_params/1"
@@ -248,7 +249,7 @@ class GroupingParams(Record):
     width_trim: float = 0.08
     complete: bool = True
     complete_nodes: int = 0
-    split_at: tuple[float, ...] = (0.25, 0.5, 0.75)
+    split_at: tuple[float, ...] = ()
 
 
 @dataclass(frozen=True)
