@@ -24,7 +24,10 @@ GENES: tuple[tuple[str, float, float], ...] = (
     ("width_tol", 0.015, 0.05),
     ("length_tol", 0.03, 0.10),
     ("depth_scale", 0.75, 1.3),
-    ("flank_angle", np.radians(32.0), np.radians(48.0)),
+    # up to steep webs as in trapezoidal steel decking: the pitch 2h / tan(angle) shrinks, so
+    # more, narrower corrugations — the canopy's deflection is governed by its flanks bending
+    # across their width (BENCHMARKS.md "Shell FE"): 252 mm at 40 deg, 23 mm at 65 deg
+    ("flank_angle", np.radians(32.0), np.radians(68.0)),
     ("w_type", 0.0, 8.0),
     ("w_material", 0.0, 4.0),
     ("w_fit", 0.2, 2.0),

@@ -77,6 +77,12 @@ def run(ctx) -> None:
                 reserved = len(mine)
         info = {"scene": name, "id": sid, "pieces": pieces, "reserved": reserved, "feasible": pick.feasible,
                 "objectives": pick.objectives, "constraints": pick.constraints, "reason": pick.reason}
+        tr = refined.get("support_trend")
+        if tr:  # the issue's check: deeper corrugation and stiffer sheet toward the support
+            info["support_trend"] = {k: tr["spearman"][k] for k in tr["spearman"]}
+            ctx.log(f"optimise: selection {sid} toward the support: Spearman rho (vs distance) "
+                    + ", ".join(f"{k} {v:+.2f}" for k, v in info["support_trend"].items())
+                    + " (negative: grows toward the support)")
         write_json_atomic(sel / "selection.json", info)
         ctx.state["selection"] = {"dir": sel, "scene": name, "id": sid}
         res["selection"] = {k: v for k, v in info.items() if k != "pieces"} | {"pieces": len(pieces)}
@@ -84,9 +90,17 @@ def run(ctx) -> None:
 
 
 def _least_violating(archive):
-    """The evaluated candidate with the smallest worst constraint violation (files present)."""
+    """The evaluated candidate with the smallest worst constraint violation (files present),
+    among those that can be fabricated first: cuts inside their stock (``boundary``) and
+    planar faces (``planarity``) — a structural shortfall is the designer's call, a cut
+    outside its sheet cannot be made."""
     import math
 
     ok = [c for c in archive.candidates() if c.files.get("formfound")
           and all(math.isfinite(v) for v in c.constraints.values())]
-    return min(ok, key=lambda c: max(c.constraints.values()), default=None)
+
+    def key(c):
+        unbuildable = any(c.constraints.get(k, 0.0) > 0 for k in ("boundary", "planarity"))
+        return (unbuildable, max(c.constraints.values()))
+
+    return min(ok, key=key, default=None)

@@ -223,7 +223,9 @@ def _write_text(path: Path, text: str) -> Path:
 def refine_solution(sol_dir: Path, scene_path: str, stock: str | None = None, seed: int = 0,
                     max_seconds: float = 20.0) -> dict:
     """The refinement step after selection: form-find a chosen candidate again in the
-    settled mode (the loop used the fast one) and re-evaluate it, rewriting its
+    settled mode (the loop used the fast one) and re-evaluate it with the local panel check
+    and the support trend (corrugation depth and sheet stiffness against the distance from
+    the support, :func:`twin.design.metrics.support_trend`), rewriting its
     ``formfound.json``/``.obj`` and ``structure.json``.  Returns the new evaluation."""
     from twin.design.cli import DesignInputs
     from twin.design.formfind.bridge import form_find_graph
@@ -237,7 +239,8 @@ def refine_solution(sol_dir: Path, scene_path: str, stock: str | None = None, se
     graph = MeshGraph.from_dict(read_json(sol_dir / "meshgraph.json"))
     try:
         ff, _ = form_find_graph(graph, inp.scene, mode="settled", max_seconds=max_seconds)
-        ev = evaluate(inp.scene, inp.by_id, layout, ff, supports=list(ff.supports) or list(ff.anchors))
+        ev = evaluate(inp.scene, inp.by_id, layout, ff, supports=list(ff.supports) or list(ff.anchors),
+                      trend=True, panels=True)
     except TwinError as exc:  # keep the loop's (fast) form, and say why
         ev = read_json(sol_dir / "structure.json")
         ev["refined"] = {"mode": "fast", "reason": f"settled form-finding failed: {exc}"}
