@@ -144,3 +144,15 @@ def test_carry_acceleration_keeps_the_grip_force_balance():
     off = math.hypot(p.grip[0] - cx, p.grip[1] - cy)
     assert force_balance(mass, acc, acc, DEFAULT_CELL.vacuum_hold_N, off).held
     assert not force_balance(mass, acc * 1.2 + 0.05, acc * 1.2 + 0.05, DEFAULT_CELL.vacuum_hold_N, off).held
+
+
+def test_piece_with_only_manual_folds_is_not_carried():
+    """Every fold beyond the robot (force): the robot only marks; the plan says the operator
+    handles the piece, so the twin does not rehearse a carry that never happens."""
+    from twin.stock.materials import get_material
+
+    p = _sheet("STIFF", 0.9, 0.45, 0.001)
+    assert p.folds and not any(f.robot_ok for f in p.folds)
+    mp = motion_plan_for_piece(p, get_material("galvanized_steel").density)
+    assert mp.handling == "operator" and "every fold is manual" in mp.handling_reason
+    assert not any(e.output == IO["vacuum_out"] and e.value for e in mp.io_events)

@@ -389,6 +389,9 @@ def motion_plan_for_piece(piece: PiecePlan, density: float, cell: CellFrames = D
             add("lin", "PUNCH", fold_base, (xs, 0.0, t + cell.clearance), qp, comment="retract")
 
     by_operator = ""  # why the operator lays the piece on the die, if the cup cannot
+    if not robot_folds:  # the robot only marks: nothing for the cup to carry
+        by_operator = ("every fold is manual (the plan says why): the robot marks, the operator folds"
+                       if piece.folds else "no fold: the robot marks only")
     if robot_folds:
         ordered = robot_folds  # the plan's fold order
         mirrored = ordered[0].direction == "mountain"
