@@ -38,6 +38,22 @@ def _hints(cls: type) -> tuple[dict[str, Any], tuple[str, ...]]:
 
 def to_jsonable(value: Any) -> Any:
     """Convert ``value`` (records, tuples, enums, numpy scalars/arrays) to JSON types."""
+    t = type(value)
+    if t is float:
+        return None if value != value else value  # NaN is not JSON
+    if t is int or t is str or t is bool or value is None:
+        return value
+    if t is tuple or t is list:  # the bulk of a record (vertex lists): plain items inline
+        out = []
+        for v in value:
+            tv = type(v)
+            if tv is float:
+                out.append(None if v != v else v)
+            elif tv is int or tv is str or tv is bool or v is None:
+                out.append(v)
+            else:
+                out.append(to_jsonable(v))
+        return out
     if isinstance(value, Record):
         return value.to_dict()
     if isinstance(value, enum.Enum):
