@@ -32,7 +32,6 @@ def test_each_piece_has_folds_plus_one_faces(arch):
 
 def test_faces_are_single_piece_polygons_oriented_with_the_surface_normal(arch):
     sc, _, g = arch
-    ss = span_surface(sc)
     V = np.asarray(g.vertices_3d)
     for fi, f in enumerate(g.faces):
         assert len(f) >= 4 and len(set(f)) == len(f)

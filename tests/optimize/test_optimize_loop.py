@@ -1,6 +1,5 @@
 """The generative loop's machinery on an analytic problem (ZDT1 with a constraint)."""
 
-import os
 import signal
 import subprocess
 import sys

@@ -134,7 +134,6 @@ def plot_layout(layout, graph, path: Path, title: str = "") -> Path:
             fold_kind[(graph.vertex_piece[f.v0], f.v0)] = f.kind
     keys = list(graph.pieces) if graph is not None else []
     for s, row in enumerate(layout.strips):
-        sp = specs[s]
         cx = x0[s] + widths[s] / 2
         for p in row:
             w0, w1 = p.required_widths
