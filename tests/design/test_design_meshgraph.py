@@ -170,3 +170,30 @@ def test_a_split_layout_gives_a_graph_that_form_finds():
     ff, res = form_find_graph(g, sc)
     assert ff.residuals["max_planarity_mm"] <= 0.5 and ff.residuals["boundary_violations"] == 0
     assert ff.residuals["max_edge_mismatch_mm"] <= 1.0
+
+
+def test_a_canopy_split_joins_strips_of_different_lengths_at_one_span_parameter():
+    """On the canopy at 8 corrugations no whole-length lane count fills one corrugation, so it
+    is split at a station; its strips differ in length, so the split's station differs per
+    strip (mm apart), yet both sides of every transition joint and of every seam must meet in
+    3D (the vertices at a split share its span parameter), and the shell form-finds."""
+    from twin.design.cli import DesignInputs
+    from twin.design.formfind.bridge import form_find_graph
+
+    inp = DesignInputs(ROOT / "scenes" / "canopy.toml", seed=0)
+    L, g = inp.layout(GroupingParams(seed=0, corrugations=8, split_at=(0.25, 0.5, 0.75)))
+    split = [s for s in L.specs if any(s.joined)]
+    assert split and any(L.stats["splits"])
+    ends: dict[int, list[float]] = {}
+    for s in split:
+        ends.setdefault(s.parent, []).append(s.length if s.joined[1] else s.start)
+    assert max(max(e) - min(e) for e in ends.values()) > 1e-3  # one split's stations differ per strip
+    V = np.asarray(g.vertices_3d)
+    for e in g.neighbour_edges:
+        np.testing.assert_allclose(V[list(e.a)], V[list(e.b)], atol=1e-9)
+    touched = {g.vertex_piece[v] for e in g.neighbour_edges for v in (*e.a, *e.b)}
+    assert touched == set(range(len(g.pieces)))
+    ff, _ = form_find_graph(g, inp.scene)
+    assert ff.converged
+    assert ff.residuals["max_planarity_mm"] <= 0.5 and ff.residuals["boundary_violations"] == 0
+    assert ff.residuals["max_edge_mismatch_mm"] <= 1.0

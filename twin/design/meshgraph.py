@@ -20,7 +20,12 @@ From a :class:`Layout` (the grouping's matrix) and its scene:
   there) joins across a *transition joint*: strips are paired by seam, not by index
   (:func:`twin.design.analysis.neighbours`), and the wider piece's end edge gets a vertex
   at each inner seam of the narrower strips, one joint edge per part
-  (:func:`twin.design.analysis.transitions`);
+  (:func:`twin.design.analysis.transitions`); a split lies at one span parameter a_s but at
+  a different station on each strip's guide curve (strips differ in length), so every
+  vertex at a split's station — a strip's transition end, or the vertex a neighbour's
+  transition end puts on a strip beside it, at that strip's own station of a_s — is placed
+  at a_s with the depth averaged over all strips on its seam there, and pairs across the
+  seam by the split, not by station: both sides of each transition joint coincide;
 * anchors are the vertices on supported surface edges.
 """
 
@@ -79,6 +84,19 @@ def build_mesh_graph(layout: Layout, scene: DesignScene, outlines: dict[str, tup
     # a split's transition joints are joints on the neighbouring strips' seams too
     tends = [([sp.start] if sp.joined[0] else []) + ([sp.length] if sp.joined[1] else []) for sp in specs]
     side_j = [[sorted(j for o in nb for j in joints[o] + tends[o]) for nb in (lefts[s], rights[s])] for s in range(S)]
+    # a split's station is one span parameter a_s, but a different station on each strip's
+    # guide curve: a neighbour's transition end meets a strip at that strip's own station of a_s
+    a_split: dict[int, float] = {}
+    if not plain:
+        for k, sp in enumerate(specs):
+            if (sp.joined[0] or sp.joined[1]) and sp.parent not in a_split:
+                t_end = sp.length if sp.joined[1] else sp.start
+                a_split[sp.parent] = float(np.interp(t_end, stations[k], a_grid))
+        side_j = [[sorted([j for o in nb for j in joints[o]]
+                          + sorted({float(np.interp(a_split[specs[o].parent], a_grid, stations[s]))
+                                    for o in nb if any(specs[o].joined)}))
+                   for nb in (lefts[s], rights[s])] for s in range(S)]
+    a_cuts = sorted(a_split.values())
     ext = []
     for s, row in enumerate(layout.strips):
         e = []
@@ -173,9 +191,20 @@ def build_mesh_graph(layout: Layout, scene: DesignScene, outlines: dict[str, tup
         length = np.array([specs[o].length for o in own[m]])
         a = np.where((t > 1e-9) & (t >= length - 1e-9), 1.0, a)
         A[m], B[m], Z[m] = a, seam_b[j], h * seam_z[j]
+    vkey: list = [round(float(x), 6) for x in tau]  # what pairs a vertex with its twin across a seam
     if not plain:  # a split: each vertex on its own strip's seam, beside the strip across it at its station
         for v in range(len(tau)):
             s, side, t = int(own[v]), int(seam[v] - own[v]), float(tau[v])
+            cut = [c for c, a_s in enumerate(a_cuts) if abs(t - np.interp(a_s, a_grid, stations[s])) < 1e-7]
+            if cut:  # at a split's station: every strip on this seam there places it alike
+                a = a_cuts[cut[0]]
+                b = specs[s].seam_b[side]
+                grp = [k for k in range(S) if min(abs(specs[k].seam_b[0] - b), abs(specs[k].seam_b[1] - b)) < 1e-9
+                       and specs[k].start - 1e-7 <= np.interp(a, a_grid, stations[k]) <= specs[k].length + 1e-7]
+                h = float(np.mean([np.interp(a, a_grid, depths[k]) for k in grp]))
+                A[v], B[v], Z[v] = a, b, h * seam_offset(specs[s], side == 1)
+                vkey[v] = ("split", cut[0])
+                continue
             across = [o for o in (lefts[s] if side == 0 else rights[s])
                       if specs[o].start - 1e-9 <= t <= specs[o].length + 1e-9][:1]
             ks = [s] + across
@@ -256,12 +285,12 @@ def build_mesh_graph(layout: Layout, scene: DesignScene, outlines: dict[str, tup
     for s, s2 in pairs:
         right = sorted(side_verts.get((s, 1), []))
         left = sorted(side_verts.get((s2, 0), []))
-        seg_r = {(round(x[0], 6), round(y[0], 6)): (x[1], y[1]) for x, y in zip(right, right[1:]) if x[2] == y[2]}
+        seg_r = {(vkey[x[1]], vkey[y[1]]): (x[1], y[1]) for x, y in zip(right, right[1:]) if x[2] == y[2]}
         kind = specs[s].seam_kinds[1]
         for x, y in zip(left, left[1:]):
             if x[2] != y[2]:
                 continue
-            key = (round(x[0], 6), round(y[0], 6))
+            key = (vkey[x[1]], vkey[y[1]])
             if key in seg_r:
                 nb.append(NeighbourEdge(a=seg_r[key], b=(x[1], y[1]), kind="seam", seam=kind, overlap=float(ov)))
 
