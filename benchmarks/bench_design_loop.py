@@ -63,15 +63,22 @@ def breakdown(scene_path: str, n: int, seed: int = 0) -> dict:
         scene, pieces, cls, stock, outlines = inp.scene, inp.pieces, inp.classifications, inp.by_id, inp.outlines
 
         def write(wd, recs):
+            if hasattr(E, "write_candidate_files"):  # the evaluator's own files step
+                from twin.records._base import compact_json
+
+                r = dict(recs)
+                E.write_candidate_files(wd, r["layout"], compact_json(r["meshgraph"]), r["formfound"],
+                                        r["structure"], r["params"])
+                return
             for k, d in recs:
-                E.write_json_fast(wd / f"{k}.json", d)
+                E.write_json_fast(wd / f"{k}.json", d.to_dict() if hasattr(d, "to_dict") else d)
     else:  # the loop before: the grouping classified the stock on every call
         scene, pieces, cls, stock, limit = dev.context()
         outlines = None
 
         def write(wd, recs):
             for k, d in recs:
-                write_json_atomic(wd / f"{k}.json", d)
+                write_json_atomic(wd / f"{k}.json", d.to_dict() if hasattr(d, "to_dict") else d)
     setup = T() - t0
     tmp = Path(tempfile.mkdtemp(prefix="twinbd"))
     rng = np.random.default_rng(seed)
@@ -92,8 +99,8 @@ def breakdown(scene_path: str, n: int, seed: int = 0) -> dict:
                 t.append(T())
                 ev = ev_mod.evaluate(scene, stock, layout, ff, limit=limit, supports=list(ff.supports) or list(ff.anchors))
                 t.append(T())
-                write(tmp / f"s{tried}", [("layout", layout.to_dict()), ("meshgraph", graph.to_dict()),
-                                          ("formfound", ff.to_dict()), ("structure", ev), ("params", params.to_dict())])
+                write(tmp / f"s{tried}", [("layout", layout), ("meshgraph", graph),
+                                          ("formfound", ff), ("structure", ev), ("params", params)])
                 t.append(T())
             except TwinError:
                 continue

@@ -182,7 +182,7 @@ class _Search:
                r1: np.ndarray) -> np.ndarray:
         p, o, c = self.params, self.opts, self.cand
         w0, L = o.w0[idx], o.L[idx]
-        w_end = w0 + (o.w1[idx] - w0) * np.clip(ell / L, 0.0, 1.0)
+        w_end = w0 + (o.w1[idx] - w0) * np.minimum(np.maximum(ell / L, 0.0), 1.0)  # np.clip: 8x slower on small arrays
         fit = (np.abs(w0 - r0) + np.abs(w_end - r1)) / self.rules.tol_w
         if mode[0] == "stagger":
             lm = np.abs(L - ell) / self.rules.tol_l
@@ -388,7 +388,7 @@ class _Search:
                 if idx.size:
                     f = o.f[idx]
                     d0 = o.w0[idx] - _req(sa, pl.t, f)
-                    fr = np.clip(pl.ell / o.L[idx], 0, 1)
+                    fr = np.minimum(np.maximum(pl.ell / o.L[idx], 0.0), 1.0)
                     d1 = o.w0[idx] + (o.w1[idx] - o.w0[idx]) * fr - _req(sa, pl.t + pl.ell, f)
                     good = (d0 >= -rules.tol_w) & (d0 <= rules.width_trim) & (d1 >= -rules.tol_w) & (d1 <= rules.width_trim)
                     idx = idx[good]

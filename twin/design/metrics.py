@@ -86,18 +86,22 @@ def cut_edges(cut: np.ndarray, outline: np.ndarray, tol: float = 1e-3) -> list[t
     An edge counts as "on the outline" when both its ends and its mid-point lie within
     ``tol`` (m) of the outline's boundary.
     """
-    from shapely.geometry import LinearRing, Point
+    from shapely.geometry import LinearRing
 
-    ring = LinearRing(np.asarray(outline, float))
-    cut = np.asarray(cut, float)
-    out = []
-    for a, b in zip(cut, np.roll(cut, -1, axis=0)):
-        if np.linalg.norm(b - a) < tol:
-            continue
-        on = all(ring.distance(Point(*p)) <= tol for p in (a, b, 0.5 * (a + b)))
-        if not on:
-            out.append((a, b))
-    return out
+    return _cut_edges(np.asarray(cut, float), LinearRing(np.asarray(outline, float)), tol)
+
+
+def _cut_edges(cut: np.ndarray, ring, tol: float) -> list[tuple[np.ndarray, np.ndarray]]:
+    """:func:`cut_edges` on a prepared ``LinearRing``: all ends and mid-points in one
+    vectorised distance call (the same GEOS distance as point by point)."""
+    import shapely
+
+    nxt = np.roll(cut, -1, axis=0)
+    d = nxt - cut
+    long_ = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]) >= tol  # (n,)
+    dist = shapely.distance(ring, shapely.points(np.concatenate([cut, nxt, 0.5 * (cut + nxt)])))
+    on = (dist <= tol).reshape(3, -1).all(axis=0)
+    return [(cut[i], nxt[i]) for i in np.flatnonzero(long_ & ~on)]
 
 
 def fabrication(cuts: Mapping[str, Sequence[np.ndarray]], stock: Mapping[str, Piece], n_folds: int,
@@ -117,10 +121,13 @@ def fabrication(cuts: Mapping[str, Sequence[np.ndarray]], stock: Mapping[str, Pi
         ``holes``, ``bolts``, ``marks``) and times (``time_robot_s``, ``time_manual_s``,
         ``time_total_s``) with the time model used.
     """
+    from shapely.geometry import LinearRing
+
     n_cuts, cut_len = 0, 0.0
     for pid, outlines in cuts.items():
+        ring = LinearRing(np.asarray(stock[pid].outline, float))
         for c in outlines:
-            edges = cut_edges(np.asarray(c, float), np.asarray(stock[pid].outline, float))
+            edges = _cut_edges(np.asarray(c, float), ring, 1e-3)
             n_cuts += len(edges)
             cut_len += sum(float(np.linalg.norm(b - a)) for a, b in edges)
     n_pieces = sum(len(v) for v in cuts.values())

@@ -19,7 +19,7 @@ from typing import Any, ClassVar, TypeVar
 
 from twin.errors import RecordError
 
-__all__ = ["Record", "to_jsonable", "write_json_atomic", "read_json"]
+__all__ = ["Record", "to_jsonable", "compact_json", "write_json_atomic", "read_json"]
 
 R = TypeVar("R", bound="Record")
 
@@ -161,6 +161,49 @@ class Record:
             return cls.from_dict(json.loads(text))
         except json.JSONDecodeError as exc:
             raise RecordError(f"{cls.__name__}: malformed JSON at line {exc.lineno}: {exc.msg}") from None
+
+
+_PLAIN = (tuple, list, float, int, str, bool, type(None))
+
+
+def _shallow(rec: Record, schema: bool = True, bare: tuple[str, ...] = ()) -> dict[str, Any]:
+    """``rec``'s fields as they are (tuples, numbers, nested records) for the C encoder;
+    other values (dicts, enums, numpy arrays) converted by :func:`to_jsonable`; the nested
+    records of the fields in ``bare`` without their schema tag."""
+    out: dict[str, Any] = {"schema": rec.SCHEMA} if schema else {}
+    for name in _hints(type(rec))[1]:
+        v = getattr(rec, name)
+        if name in bare:
+            v = [_shallow(r, schema=False) if isinstance(r, Record) else r for r in v]
+        elif not isinstance(v, _PLAIN) and not isinstance(v, Record):
+            v = to_jsonable(v)
+        out[name] = v
+    return out
+
+
+def _default(o: Any) -> Any:
+    if isinstance(o, Record):
+        return _shallow(o) if type(o).to_dict is Record.to_dict else o.to_dict()
+    return to_jsonable(o)
+
+
+def compact_json(rec: Record, bare: tuple[str, ...] = ()) -> str:
+    """Compact JSON text of ``rec``: the same text as ``json.dumps(rec.to_dict(),
+    separators=(",", ":"))``, about 3x faster (the C encoder walks the record's tuples
+    itself instead of :func:`to_jsonable` copying them into lists first).
+
+    ``bare``: fields whose nested records go without their schema tag (a record class
+    whose ``to_dict`` drops them, as ``FormFound.pieces``); a class that overrides
+    ``to_dict`` otherwise goes through its ``to_dict``.  NaN anywhere: the slow path
+    (NaN becomes ``null`` there).  Dicts inside tuples must have string keys (the C
+    encoder writes ``True`` as ``true``, ``str()`` as ``True``).
+    """
+    if type(rec).to_dict is not Record.to_dict and not bare:
+        return json.dumps(rec.to_dict(), separators=(",", ":"))
+    try:
+        return json.dumps(_shallow(rec, bare=bare), separators=(",", ":"), allow_nan=False, default=_default)
+    except ValueError:  # NaN: null, as to_jsonable writes it
+        return json.dumps(rec.to_dict(), separators=(",", ":"))
 
 
 def write_json_atomic(path: str | Path, data: Any, indent: int | None = 1) -> Path:

@@ -27,8 +27,9 @@ from twin.design.formfind.bridge import form_find_graph
 from twin.design.genome import N_GENES, decode
 from twin.design.optimize.archive import Candidate
 from twin.records import write_json_atomic
+from twin.records._base import compact_json
 
-__all__ = ["DesignEvaluator", "supports_of", "inputs_for", "refine_solution", "write_json_fast", "design_key"]
+__all__ = ["DesignEvaluator", "supports_of", "inputs_for", "refine_solution", "write_json_fast", "write_candidate_files", "design_key"]
 
 #: per process: (scene path, stock, seed) → (DesignInputs, deflection limit)
 _CACHE: dict[tuple, tuple] = {}
@@ -123,7 +124,7 @@ class DesignEvaluator:
         params = decode(x, inp.pieces, seed=self.seed)
         t0 = time.perf_counter()
         layout, graph = inp.layout(params)
-        graph_json = _dumps(graph.to_dict())
+        graph_json = compact_json(graph)
         key = design_key(graph_json, layout.unused)
         seen = self._seen(key, Path(workdir))
         if seen is not None:  # the same design as an earlier candidate: its result, no physics again
@@ -135,14 +136,7 @@ class DesignEvaluator:
             self._remember(key, Path(workdir), {"reason": f"{type(exc).__name__}: {exc}"})
             raise
         t2 = time.perf_counter()
-        files = {}
-        if self.write_files:
-            wd = Path(workdir)
-            files["meshgraph"] = str(_write_text(wd / "meshgraph.json", graph_json))
-            for name, data in (("layout", layout.to_dict()), ("formfound", ff.to_dict()), ("structure", ev),
-                               ("params", params.to_dict())):
-                files[name] = str(write_json_fast(wd / f"{name}.json", data))
-            files = {k: files[k] for k in ("layout", "meshgraph", "formfound", "structure", "params")}
+        files = write_candidate_files(Path(workdir), layout, graph_json, ff, ev, params) if self.write_files else {}
         self._remember(key, Path(workdir), {"files": files, "ev": ev})
         return self._candidate(x, {"files": files, "ev": ev}, t2 - t0)
 
@@ -189,6 +183,17 @@ class DesignEvaluator:
         _SEEN[self._memo_key(key, workdir)] = res
         if self.write_files:
             write_json_fast(workdir.parent / ".designs" / f"{key}.json", {k: v for k, v in res.items() if k != "ev"})
+
+
+def write_candidate_files(wd: Path, layout, graph_json: str, ff, ev: dict, params) -> dict[str, str]:
+    """A candidate's compact JSON files in ``wd``: ``layout``, ``meshgraph`` (its text,
+    :func:`twin.records.compact_json` of the graph), ``formfound``, ``structure`` (the
+    evaluation) and ``params``; returns name → path.  The records go through
+    :func:`twin.records.compact_json` (the same text as their ``to_dict()``, ~3× faster)."""
+    texts = {"layout": compact_json(layout), "meshgraph": graph_json,
+             "formfound": compact_json(ff, bare=("pieces",)), "structure": _dumps(ev),
+             "params": compact_json(params)}
+    return {k: str(_write_text(wd / f"{k}.json", t)) for k, t in texts.items()}
 
 
 def design_key(graph_json: str, unused) -> str:
