@@ -197,3 +197,19 @@ def test_a_canopy_split_joins_strips_of_different_lengths_at_one_span_parameter(
     assert ff.converged
     assert ff.residuals["max_planarity_mm"] <= 0.5 and ff.residuals["boundary_violations"] == 0
     assert ff.residuals["max_edge_mismatch_mm"] <= 1.0
+
+
+def test_splits_are_on_by_default_and_leave_the_canopy_default_layout_alone():
+    """A split is tried only where no whole-length unbranched lane count fills: the canopy's
+    default layout and its mesh graph are the same with splits on (the default) and off."""
+    from dataclasses import replace
+
+    from twin.design.cli import DesignInputs
+
+    p = GroupingParams(seed=0)
+    assert p.split_at  # on by default
+    inp = DesignInputs(ROOT / "scenes" / "canopy.toml", seed=0)
+    L_on, g_on = inp.layout(p)
+    L_off, g_off = inp.layout(replace(p, split_at=()))
+    assert not any(L_on.stats["splits"])
+    assert g_on == g_off

@@ -139,7 +139,12 @@ def build_mesh_graph(layout: Layout, scene: DesignScene, outlines: dict[str, tup
             for side in (0, 1):
                 taus = {lo, hi}
                 taus.update(f[side] for f in fl)
-                taus.update(j for j in nbr[side] if lo + 1e-6 < j < hi - 1e-6)
+                if plain:
+                    taus.update(j for j in nbr[side] if lo + 1e-6 < j < hi - 1e-6)
+                else:  # a neighbour's split station, mapped to this strip, may be a fold's to ~1e-16
+                    for j in nbr[side]:
+                        if lo + 1e-6 < j < hi - 1e-6 and all(abs(j - x) > 1e-7 for x in taus):
+                            taus.add(j)
                 st.append(sorted(taus))
             vid: dict[tuple[int, float], int] = {}
             for side in (0, 1):

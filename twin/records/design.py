@@ -212,10 +212,12 @@ class GroupingParams(Record):
             lane count fills may change its lane count (split at a station: one flank
             strip before, several narrower ones after, or the reverse; the transition is a
             lapped joint across the corrugation; the mesh graph puts the transition joint's
-            vertices on every seam it crosses).  Empty (the default): no splits — on a
-            surface whose strips differ in length (the canopy at 8 corrugations) the two
-            sides' transition vertices still miss each other by 0.3–3.6 mm, which the
-            form-finding refuses; a uniform arch split form-finds (tests).
+            vertices on every seam it crosses, at the split's span parameter on every
+            strip).  Default ``(0.25, 0.5, 0.75)``: a split is tried only where no
+            whole-length lane count fills, so the arch, canopy, saddle and vault3 default
+            layouts are the same as with ``()`` (bit-identical mesh graphs); the canopy
+            at 8 corrugations splits two corrugations and form-finds (tests).  ``()``: no
+            splits.
     """
 
     SCHEMA = "twin.grouping_params/1"
@@ -249,7 +251,7 @@ class GroupingParams(Record):
     width_trim: float = 0.08
     complete: bool = True
     complete_nodes: int = 0
-    split_at: tuple[float, ...] = ()
+    split_at: tuple[float, ...] = (0.25, 0.5, 0.75)
 
 
 @dataclass(frozen=True)
