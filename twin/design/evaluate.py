@@ -134,8 +134,24 @@ def evaluate(scene: DesignScene, stock: Mapping[str, Piece], layout: Layout, for
 def _joint_length(ff) -> float:
     """Total length of edges shared by faces of two different pieces (the bolted joints), m."""
     V = np.asarray(ff.vertices, float)
-    owner: dict[tuple[int, int], set[int]] = {}
-    for f, face in enumerate(ff.faces):
-        for a, b in zip(face, face[1:] + face[:1]):
-            owner.setdefault((min(a, b), max(a, b)), set()).add(int(ff.face_piece[f]))
-    return float(sum(np.linalg.norm(V[a] - V[b]) for (a, b), ps in owner.items() if len(ps) > 1))
+    faces = ff.faces
+    if not len(faces):
+        return 0.0
+    # every face edge (a, b) with its piece, in face order; an edge is a joint when its
+    # occurrences carry more than one piece; summed in first-occurrence order (as a dict would)
+    A = np.fromiter((v for face in faces for v in face), np.int64)
+    k = np.fromiter((len(face) for face in faces), np.int64, len(faces))
+    first = np.cumsum(k) - k
+    B = np.roll(A, -1)
+    B[first + k - 1] = A[first]
+    P = np.repeat(np.asarray(ff.face_piece, np.int64), k)
+    lo, hi = np.minimum(A, B), np.maximum(A, B)
+    key = lo * (len(V) + 1) + hi
+    uk, idx, inv = np.unique(key, return_index=True, return_inverse=True)
+    pmin = np.full(len(uk), np.iinfo(np.int64).max)
+    pmax = np.full(len(uk), np.iinfo(np.int64).min)
+    np.minimum.at(pmin, inv.ravel(), P)
+    np.maximum.at(pmax, inv.ravel(), P)
+    joint = np.flatnonzero(pmax > pmin)
+    occ = np.sort(idx[joint])
+    return float(sum(np.linalg.norm(V[a] - V[b]) for a, b in zip(lo[occ].tolist(), hi[occ].tolist())))

@@ -66,18 +66,35 @@ def waste(used: Mapping[str, Sequence[Sequence[Sequence[float]]]], stock: Mappin
     """
     offcut = used_area = outline_area = 0.0
     for pid, cuts in used.items():
-        a_out = polygon_area(stock[pid].outline)
+        a_out = _outline_area(stock[pid].outline)
         a_cut = sum(polygon_area(c) for c in cuts)
         outline_area += a_out
         used_area += a_cut
         offcut += max(a_out - a_cut, 0.0)
-    unused_area = sum(polygon_area(stock[p].outline) for p in unused)
+    unused_area = sum(_outline_area(stock[p].outline) for p in unused)
     return {
         "offcut_area": offcut,
         "used_area": used_area,
         "unused_area": unused_area,
         "waste_ratio": offcut / outline_area if outline_area > 0 else 0.0,
     }
+
+
+#: id(outline tuple) → (the tuple, its area): a stock piece's area, once per process (the
+#: loop rates hundreds of candidates on the same stock; tuples are immutable)
+_AREAS: dict[int, tuple] = {}
+
+
+def _outline_area(outline) -> float:
+    """:func:`polygon_area` of a stock outline, remembered for immutable (tuple) outlines."""
+    if type(outline) is not tuple:
+        return polygon_area(outline)
+    hit = _AREAS.get(id(outline))
+    if hit is None or hit[0] is not outline:
+        if len(_AREAS) > 65536:
+            _AREAS.clear()
+        hit = _AREAS[id(outline)] = (outline, polygon_area(outline))
+    return hit[1]
 
 
 def cut_edges(cut: np.ndarray, outline: np.ndarray, tol: float = 1e-3) -> list[tuple[np.ndarray, np.ndarray]]:
