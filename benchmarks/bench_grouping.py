@@ -105,7 +105,7 @@ def split_case() -> None:
     pieces = [rect(f"W{i}", L, 0.43) for i, L in enumerate([0.5, 0.6, 0.55, 0.65, 0.5, 0.6])]
     pieces += [rect(f"N{i}", L, 0.215) for i, L in enumerate([0.3, 0.35, 0.4, 0.45, 0.5, 0.55, 0.6] * 2)]
     sc = load_scene(ROOT / "scenes" / "arch.toml")
-    p = GroupingParams(corrugations=1, allow_partition=False)
+    p = GroupingParams(corrugations=1, allow_partition=False, split_at=())  # without splits
     c = time.process_time()
     try:
         group(sc, pieces, None, p)
