@@ -93,6 +93,57 @@ def _centred(P, row, k, C):
 
 
 @njit(cache=True)
+def _closed_form(M, smallest, n):
+    """Unit eigenvector of the smallest (or largest) eigenvalue of the symmetric 3×3 ``M``
+    into ``n`` from the closed-form eigenvalues (Smith 1961, "Eigenvalues of a symmetric
+    3 × 3 matrix", CACM 4(4)) and the cross product of two rows of ``M - λ I``; returns
+    False (``n`` untouched) where that eigenvalue is not separated from the middle one by
+    1e-4 of the spread, and the caller takes Jacobi.  The extreme eigenvalue is well
+    conditioned in the formula even where the other two coincide (a square face), and the
+    vector is then accurate to ~1e-12 relative; a face's projection is ~3× cheaper than
+    by Jacobi sweeps."""
+    a00, a11, a22 = M[0, 0], M[1, 1], M[2, 2]
+    a01, a02, a12 = M[0, 1], M[0, 2], M[1, 2]
+    p1 = a01 * a01 + a02 * a02 + a12 * a12
+    q = (a00 + a11 + a22) / 3.0
+    b00, b11, b22 = a00 - q, a11 - q, a22 - q
+    p2 = b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * p1
+    if not p2 > 0.0:
+        return False
+    pp = np.sqrt(p2 / 6.0)
+    det = (b00 * (b11 * b22 - a12 * a12) - a01 * (a01 * b22 - a12 * a02) + a02 * (a01 * a12 - b11 * a02))
+    r = det / (2.0 * pp * pp * pp)
+    r = min(max(r, -1.0), 1.0)
+    phi = np.arccos(r) / 3.0
+    lam = q + 2.0 * pp * np.cos(phi + 2.0 * np.pi / 3.0) if smallest else q + 2.0 * pp * np.cos(phi)
+    r0 = (a00 - lam, a01, a02)
+    r1 = (a01, a11 - lam, a12)
+    r2 = (a02, a12, a22 - lam)
+    best = -1.0
+    x = y = z = 0.0
+    for t in range(3):
+        if t == 0:
+            u, v = r0, r1
+        elif t == 1:
+            u, v = r0, r2
+        else:
+            u, v = r1, r2
+        cx = u[1] * v[2] - u[2] * v[1]
+        cy = u[2] * v[0] - u[0] * v[2]
+        cz = u[0] * v[1] - u[1] * v[0]
+        nn = cx * cx + cy * cy + cz * cz
+        if nn > best:
+            best, x, y, z = nn, cx, cy, cz
+    # |cross| ~ (product of the other two eigenvalues' distances to lam) <= (3 pp)^2
+    spread = 3.0 * pp
+    if not best > (1e-4 * spread * spread) ** 2:
+        return False
+    ln = np.sqrt(best)
+    n[0], n[1], n[2] = x / ln, y / ln, z / ln
+    return True
+
+
+@njit(cache=True)
 def _principal(C, k, smallest, M, V, w, n):
     """Unit eigenvector of the smallest (or largest) eigenvalue of ``C[:k]^T C[:k]`` into
     ``n`` (3,); ``M``, ``V`` (3, 3) and ``w`` (3,) are work space."""
@@ -104,6 +155,8 @@ def _principal(C, k, smallest, M, V, w, n):
             for b in range(a, 3):
                 M[a, b] += C[i, a] * C[i, b]
     M[1, 0], M[2, 0], M[2, 1] = M[0, 1], M[0, 2], M[1, 2]
+    if _closed_form(M, smallest, n):
+        return
     _eig3(M, V, w)
     j = 0
     for i in range(1, 3):
