@@ -22,7 +22,7 @@ import numpy as np
 from twin.design.formfind.goals import signed_fold_angle
 from twin.design.formfind.model import Built
 
-__all__ = ["planarity", "target_distance", "residuals", "cut_polygons", "flap_polygon", "fast_check",
+__all__ = ["planarity", "face_groups", "target_distance", "residuals", "cut_polygons", "flap_polygon", "fast_check",
            "concave_pieces", "exact_violations", "FLAP_CHAMFER"]
 
 #: Overlap flaps are trapezoids: their ends are chamfered at 45° so neighbouring flaps do
@@ -32,22 +32,29 @@ FLAP_CHAMFER = 1.0
 _TOL = 1e-6  # m, containment tolerance
 
 
-def planarity(P: np.ndarray, faces) -> np.ndarray:
-    """Per face the largest vertex distance from the least-squares plane (m), shape (F,)."""
-    out = np.zeros(len(faces))
+def face_groups(faces) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The faces of more than three vertices grouped by vertex count: ``[(face indices (g,),
+    vertex indices (g, k))]``, what :func:`planarity` works on (the stop test asks every few
+    iterations: group once)."""
     by_k: dict[int, list[int]] = {}
     for fi, f in enumerate(faces):
         by_k.setdefault(len(f), []).append(fi)
+    return [(np.array(fis, dtype=np.int64), np.array([faces[fi] for fi in fis], dtype=np.int64))
+            for k, fis in by_k.items() if k > 3]
+
+
+def planarity(P: np.ndarray, faces, groups: list | None = None) -> np.ndarray:
+    """Per face the largest vertex distance from the least-squares plane (m), shape (F,);
+    ``groups``: :func:`face_groups` of ``faces`` if known."""
+    out = np.zeros(len(faces))
     from twin.design.formfind.goals import jit
 
     K = jit()
-    for k, fis in by_k.items():
-        if k <= 3:
-            continue
+    for fis, idx in (face_groups(faces) if groups is None else groups):
         if K is not None:
-            out[fis] = K.planarity_max(np.ascontiguousarray(P, dtype=float), np.array([faces[fi] for fi in fis]))
+            out[fis] = K.planarity_max(np.ascontiguousarray(P, dtype=float), idx)
             continue
-        X = P[np.array([faces[fi] for fi in fis])]
+        X = P[idx]
         C = X - X.mean(axis=1, keepdims=True)
         _, vec = np.linalg.eigh(np.einsum("gki,gkj->gij", C, C))
         out[fis] = np.abs(np.einsum("gkd,gd->gk", C, vec[:, :, 0])).max(axis=1)

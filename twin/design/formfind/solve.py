@@ -21,7 +21,8 @@ import numpy as np
 from twin.design.formfind.dynamic_relaxation import DynamicRelaxationSolver
 from twin.design.formfind.model import Built, FormModel, build
 from twin.design.formfind.projective import ProjectiveSolver, SolveResult, StopRule
-from twin.design.formfind.residuals import concave_pieces, exact_violations, fast_check, planarity, residuals
+from twin.design.formfind.residuals import (concave_pieces, exact_violations, face_groups, fast_check, planarity,
+                                            residuals)
 from twin.design.formfind.system import GoalSystem
 from twin.errors import FormFindingError
 
@@ -91,13 +92,14 @@ def form_find(model: FormModel, solver: str = "projective", planarity_tol: float
     built = build(model)
     system = GoalSystem(len(built.P0), built.groups, fixed=built.fixed)
     faces = [tuple(f) for f in model.faces]
+    fgroups = face_groups(faces)
 
     concave = concave_pieces(built)
 
     def ok(P: np.ndarray) -> bool:
         # cheap tests first; the exact polygon test (what the residuals report) gates the end:
         # the vertex test is exact for convex outlines, so only concave ones need it here
-        return bool(planarity(P, faces).max(initial=0.0) <= planarity_tol and fast_check(built, P).all()
+        return bool(planarity(P, faces, fgroups).max(initial=0.0) <= planarity_tol and fast_check(built, P).all()
                     and not exact_violations(built, P, concave))
 
     cap = max_iter or (3000 if solver == "projective" else 500000)
@@ -117,7 +119,7 @@ def form_find(model: FormModel, solver: str = "projective", planarity_tol: float
         its += res.iterations
         inside = fast_check(built, P)
         inside[exact_violations(built, P, [k for k in concave if inside[k]])] = False
-        flat = planarity(P, faces).max(initial=0.0) <= planarity_tol
+        flat = planarity(P, faces, fgroups).max(initial=0.0) <= planarity_tol
         if (inside.all() and flat) or esc >= max_escalations or its >= cap or (left is not None and left <= 0):
             break
         esc += 1
