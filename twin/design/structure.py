@@ -197,8 +197,7 @@ def build_shell(vertices: np.ndarray, faces: Sequence[Sequence[int]], face_piece
     # (piece, rounded position); the nodes come out grouped by piece
     pts = quads_xyz.reshape(-1, 3)
     key = np.column_stack([np.repeat(elem_piece, 4), np.round(pts / (scale * 1e-9)).astype(np.int64)])
-    uniq, inv = np.unique(key, axis=0, return_inverse=True)
-    inv = inv.reshape(-1)
+    uniq, inv = _unique_rows(key)
     nodes_m = np.zeros((len(uniq), 3))
     nodes_m[inv] = pts
     quads_m = inv.reshape(-1, 4)
@@ -258,6 +257,20 @@ def build_shell(vertices: np.ndarray, faces: Sequence[Sequence[int]], face_piece
                        element_group=elem_face, incompatible=incompatible, bending=bending,
                        membrane=membrane)
     return model, vertex_node, elem_face
+
+
+def _unique_rows(key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``np.unique(key, axis=0, return_inverse=True)`` for an (n, k) integer array (the
+    same rows in the same lexicographic order, inverse (n,)), by one ``lexsort``: about
+    4× faster than the structured-dtype sort ``np.unique`` does along an axis."""
+    order = np.lexsort(key.T[::-1])
+    srt = key[order]
+    new = np.empty(len(key), bool)
+    new[:1] = True
+    np.any(srt[1:] != srt[:-1], axis=1, out=new[1:])
+    inv = np.empty(len(key), np.int64)
+    inv[order] = np.cumsum(new) - 1
+    return srt[new], inv
 
 
 def _on_joint_edges(pairs, nodes, node_piece, V, faces, face_piece, tol) -> np.ndarray:
