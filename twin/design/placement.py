@@ -39,6 +39,11 @@ from typing import Sequence
 
 import numpy as np
 
+try:  # np.interp's own compiled kernel: the same values, without its per-call Python checks
+    from numpy._core.multiarray import interp as _interp
+except ImportError:  # pragma: no cover - older numpy
+    _interp = np.interp
+
 from twin.records.design import DesignScene, GroupingParams, Layout, StripSpec
 from twin.records.stock import PIECE_TYPES, Classification, Piece
 
@@ -357,7 +362,7 @@ def _slot_options(opts: _Options, spec: StripSpec, sarr, t: float, mode: str, ta
     frac = np.minimum(np.maximum(ell / L, 0.0), 1.0)
     w_end = opts.w0[idx] + opts.dw[idx] * frac
     te = t + ell
-    r1 = np.sqrt(np.interp(te, st, half2) + (np.interp(te, st, hh) * f) ** 2)
+    r1 = np.sqrt(_interp(te, st, half2) + (_interp(te, st, hh) * f) ** 2)  # float arrays: np.interp's kernel
     d = w_end - r1
     ok &= (d >= -rules.tol_w) & (d <= rules.width_trim)
     sel = np.flatnonzero(ok)
