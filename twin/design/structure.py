@@ -280,22 +280,29 @@ def _on_joint_edges(pairs, nodes, node_piece, V, faces, face_piece, tol) -> np.n
     stiffness fades with mesh refinement (logarithmic singularity of a point-held plate)."""
     if len(pairs) == 0:
         return pairs
-    owners: dict[tuple[int, int], set[int]] = {}
-    for f, face in enumerate(faces):
-        for a, b in zip(face, tuple(face[1:]) + tuple(face[:1])):
-            owners.setdefault((min(int(a), int(b)), max(int(a), int(b))), set()).add(int(face_piece[f]))
-    by_pieces: dict[tuple[int, int], list[tuple[int, int]]] = {}
-    for e, ps in owners.items():
-        ps = sorted(ps)
-        for i in range(len(ps)):
-            for j in range(i + 1, len(ps)):
-                by_pieces.setdefault((ps[i], ps[j]), []).append(e)
-    if not by_pieces:
+    # every face edge (lo, hi) with its face's piece; the distinct (edge, piece) rows, sorted
+    k = np.fromiter((len(face) for face in faces), np.int64, len(faces))
+    A0 = np.fromiter((v for face in faces for v in face), np.int64, int(k.sum()))
+    first = np.cumsum(k) - k
+    B0 = np.roll(A0, -1)
+    B0[first + k - 1] = A0[first]
+    ep = _unique_rows(np.column_stack([np.minimum(A0, B0), np.maximum(A0, B0),
+                                       np.repeat(np.asarray(face_piece, np.int64), k)]))[0]
+    # edges of two or more pieces: each pair of their pieces (a < b) shares the edge
+    start = np.flatnonzero(np.r_[True, np.any(ep[1:, :2] != ep[:-1, :2], axis=1)])
+    cnt = np.diff(np.r_[start, len(ep)])
+    rows = []
+    for s0, c in zip(start[cnt > 1].tolist(), cnt[cnt > 1].tolist()):
+        e, ps = (int(ep[s0, 0]), int(ep[s0, 1])), ep[s0:s0 + c, 2].tolist()
+        rows += [(ps[i], ps[j], *e) for i in range(c) for j in range(i + 1, c)]
+    if not rows:
         return pairs[:0]
-    # join each node pair with the edges its two pieces share (sorted by piece-pair key)
-    P = int(max(node_piece.max(), max(max(k) for k in by_pieces))) + 1
-    ekey = np.array([a * P + b for (a, b), es in by_pieces.items() for _ in es], dtype=np.int64)
-    eab = np.array([e for es in by_pieces.values() for e in es], dtype=int).reshape(-1, 2)
+    # join each node pair with the edges its two pieces share (sorted by piece-pair key;
+    # the order of a pair's edges does not matter: a pair is kept when any of them holds it)
+    R = np.array(rows, dtype=np.int64)
+    P = int(max(node_piece.max(), R[:, :2].max())) + 1
+    ekey = R[:, 0] * P + R[:, 1]
+    eab = R[:, 2:].astype(int)
     o = np.argsort(ekey, kind="stable")
     ekey, eab = ekey[o], eab[o]
     pp = np.sort(np.column_stack([node_piece[pairs[:, 0]], node_piece[pairs[:, 1]]]), axis=1)
