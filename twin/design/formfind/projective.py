@@ -137,6 +137,16 @@ class ProjectiveSolver:
     METHODS = ("lbfgs", "anderson", "plain")
     #: the hard goals (sheet does not stretch, stays flat, inside its stock, on its support)
     HARD = ("isometry", "planarity", "edge_match", "slide", "inside", "flap_inside")
+    #: a backtracking search that halves below this step gives up: the step is taken and,
+    #: with ``ls_reset``, the L-BFGS memory is dropped (the next step is the plain metric's).
+    #: The fast mode (``form_find(stop="residual")``) uses 1/16 with the reset: where the
+    #: search fails the gradient disagrees with the energy (an inequality goal switching),
+    #: and halving on to 1e-4 (15 evaluations a step) bought nothing there — on 26 steep
+    #: canopy genomes the fast mode's mean 0.37 -> 0.20 s, one more converged (BENCHMARKS.md,
+    #: "Steep-web genomes"); the settled mode keeps 1e-4 (with 1/16 a split canopy settled
+    #: unconverged).
+    ls_min_step = 1e-4
+    ls_reset = False
 
     def __init__(self, system: GoalSystem, method: str = "lbfgs", memory: int = 8, eps: float = 1e-6,
                  anderson: int | None = None, h0_scale: float = 0.3) -> None:
@@ -279,7 +289,11 @@ class ProjectiveSolver:
                 xn = x.copy()
                 xn[F] = xnF
                 En, gn, bn = evaluate(xn)
-                if En <= E + 1e-4 * 2.0 * step * gd or step < 1e-4:
+                if En <= E + 1e-4 * 2.0 * step * gd:
+                    break
+                if step < self.ls_min_step:
+                    if self.ls_reset:
+                        order.clear()
                     break
                 step *= 0.5
             sv = (xnF - xF).ravel()

@@ -63,6 +63,11 @@ class FormResult:
         return self.P[: self.built.n3]
 
 
+#: the fast mode's line search: (smallest step, drop the L-BFGS memory when it is reached);
+#: see :attr:`ProjectiveSolver.ls_min_step`
+FAST_LINE_SEARCH = (1.0 / 16.0, True)
+
+
 def form_find(model: FormModel, solver: str = "projective", planarity_tol: float = 0.5e-3,
               move_tol: float = 1e-5, energy_rtol: float = 1e-4, max_iter: int | None = None, max_seconds: float | None = None,
               method: str = "lbfgs", memory: int = 8, max_escalations: int = 3,
@@ -104,6 +109,8 @@ def form_find(model: FormModel, solver: str = "projective", planarity_tol: float
 
     cap = max_iter or (3000 if solver == "projective" else 500000)
     eng = ProjectiveSolver(system, method=method, memory=memory) if solver == "projective" else DynamicRelaxationSolver(system)
+    if solver == "projective" and stop == "residual":  # the fast mode gives up a failing line search early
+        eng.ls_min_step, eng.ls_reset = FAST_LINE_SEARCH
     P = built.P0
     its = 0
     esc = 0
