@@ -58,6 +58,8 @@ def breakdown(scene_path: str, n: int, seed: int = 0) -> dict:
     T = time.process_time
     t0 = T()
     dev = E.DesignEvaluator(scene_path, seed=seed)
+    # the evaluator's own grouping base (no station splits in the loop unless asked)
+    base = {} if getattr(dev, "splits", True) else {"base": E._NO_SPLITS}
     if hasattr(E, "inputs_for"):  # one DesignInputs per process, classified once
         inp, limit = dev.context()
         scene, pieces, cls, stock, outlines = inp.scene, inp.pieces, inp.classifications, inp.by_id, inp.outlines
@@ -89,7 +91,7 @@ def breakdown(scene_path: str, n: int, seed: int = 0) -> dict:
             x = rng.random(N_GENES)
             t = [T()]
             try:
-                params = decode(x, pieces, seed=seed)
+                params = decode(x, pieces, seed=seed, **base)
                 t.append(T())
                 layout = group(scene, pieces, cls, params)
                 t.append(T())

@@ -104,7 +104,7 @@ def _cmd_run(args) -> int:
     if (out / "archive.sqlite").exists():
         raise ConfigError(f"{out}: already holds a run; use `twin design resume {out}` or another --out")
     conf = {"scene_path": str(Path(args.scene).resolve()), "stock": args.stock, "seed": args.seed,
-            "formfind_seconds": args.formfind_seconds}
+            "formfind_seconds": args.formfind_seconds, "splits": args.splits}
     ev = DesignEvaluator(**conf)
     prefs = _preferences(args, ev.objectives)
     out.mkdir(parents=True, exist_ok=True)
@@ -258,6 +258,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--formfind-seconds", type=float, default=None,
                    help="wall-clock budget of a candidate's form-finding (s); default: the iteration cap alone, "
                         "so results do not depend on the machine's load")
+    p.add_argument("--splits", action="store_true",
+                   help="let the grouping split a corrugation's lane count at a station (slower; off in the loop)")
     p.add_argument("--out", required=True, help="run directory")
     _pref_args(p)
     p.set_defaults(func=_cmd_run)

@@ -28,6 +28,10 @@ from twin.design.genome import N_GENES, decode
 from twin.design.optimize.archive import Candidate
 from twin.records import write_json_atomic
 from twin.records._base import compact_json
+from twin.records.design import GroupingParams
+
+#: The loop's grouping parameters without station splits (see ``DesignEvaluator.splits``).
+_NO_SPLITS = GroupingParams(split_at=())
 
 __all__ = ["DesignEvaluator", "supports_of", "inputs_for", "refine_solution", "write_json_fast", "write_candidate_files", "design_key"]
 
@@ -100,6 +104,11 @@ class DesignEvaluator:
             (default): the iteration cap alone (600 fast-mode iterations, ~1 s), so a
             candidate's result does not depend on the machine's load (a wall-clock stop
             made the same genome end differently on a busy machine).
+        splits: let the grouping split a corrugation's lane count at a station
+            (``GroupingParams.split_at``, on in ``twin design layout``).  Off by default in
+            the loop: on the canopy it costs ~10–50 ms per candidate (tried on every genome
+            that no whole-length lane count fills) and rescued 2 of 24 random genomes,
+            neither of which form-found inside the fast budget (BENCHMARKS.md).
         write_files: write each candidate's layout/meshgraph/formfound/structure/params
             JSON (compact); pictures and ``formfound.obj`` are written for the reported
             solutions only (:func:`twin.design.optimize.report.write_report`).
@@ -109,6 +118,7 @@ class DesignEvaluator:
     stock: str | None = None
     seed: int = 0
     formfind_seconds: float | None = None
+    splits: bool = False
     write_files: bool = True
     objectives: tuple[str, ...] = OBJECTIVES
     constraints: tuple[str, ...] = CONSTRAINTS
@@ -121,7 +131,7 @@ class DesignEvaluator:
 
     def __call__(self, x: np.ndarray, workdir: Path) -> Candidate:
         inp, limit = self.context()
-        params = decode(x, inp.pieces, seed=self.seed)
+        params = decode(x, inp.pieces, seed=self.seed, base=None if self.splits else _NO_SPLITS)
         t0 = time.perf_counter()
         layout, graph = inp.layout(params)
         graph_json = compact_json(graph)
