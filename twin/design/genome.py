@@ -32,7 +32,9 @@ GENES: tuple[tuple[str, float, float], ...] = (
     ("w_material", 0.0, 4.0),
     ("w_fit", 0.2, 2.0),
     ("w_length", 0.0, 1.0),
-    ("w_support", 0.0, 3.0),
+    # the case-IV rule (stiffer sheet toward the support) stays on: the scene asks for it, the
+    # loop only chooses how strongly (at 0 the canopy's E·t rose toward the tip, rho +0.42)
+    ("w_support", 1.0, 3.0),
     ("prio_thickness", -1.0, 1.0),
     ("prio_stiffness", -1.0, 1.0),
     ("prio_area", -1.0, 1.0),
