@@ -6,6 +6,7 @@ Nothing heavy is imported at module level; handlers import what they need.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
 import time
@@ -43,24 +44,43 @@ def _hostport(text, what):
         raise ConfigError(f"{what} {text!r}: use HOST:PORT") from None
 
 
+@contextlib.contextmanager
 def _end_effector(spec, holder):
-    """``(link, sim, server)`` for ``--ee``: sim (in-process), serial (a pty served here), a port."""
+    """``(link, sim)`` for ``--ee``: sim (in-process), serial (a pty served here), a port, or
+    none; the link is closed and the pty's server stopped on leaving."""
     clock = lambda: holder["it"].t if "it" in holder else 0.0  # noqa: E731 - the interpreter's time
+    link = sim = srv = None
     if spec == "sim":
         from twin.comms.ee_server import EndEffectorSim
 
-        return None, EndEffectorSim(clock=clock), None
-    if spec == "serial":
+        sim = EndEffectorSim(clock=clock)
+    elif spec == "serial":
         from twin.comms.ee_server import EEServer, EndEffectorSim
         from twin.comms.serial_link import EELink
 
         srv = EEServer(EndEffectorSim(clock=clock)).start()
-        return EELink(srv.path), None, srv
-    if spec:
+        link = EELink(srv.path)
+    elif spec:
         from twin.comms.serial_link import EELink
 
-        return EELink(spec), None, None
-    return None, None, None
+        link = EELink(spec)
+    try:
+        yield link, sim
+    finally:
+        if link is not None:
+            link.close()
+        if srv is not None:
+            srv.stop()
+
+
+def _write_rsi_log(logs, path) -> None:
+    """The RSI sessions' per-cycle logs of one program, merged into one file."""
+    from twin.comms.rsi_log import CycleLog
+
+    merged = CycleLog()
+    for lg in logs:
+        merged.rows.extend(lg.rows)
+    merged.write(path)
 
 
 def _print(summary, quiet=False):
@@ -86,28 +106,17 @@ def _cmd_rsi_serve(args) -> int:
         prog, dat = load_program(args.program)
         logs: list = []
         holder: dict = {}
-        link, sim, srv = _end_effector(args.ee, holder)
-        it = KRLInterpreter(backend, io=cell_io(link=link, sim=sim), file=prog.file,
-                            rsi=rsi_factory(cfg, backend, sensor=sensor, cycle_s=args.cycle_ms / 1000,
-                                            realtime=not args.fast, logs=logs,
-                                            clock=lambda: it.t))
-        holder["it"] = it
-        try:
+        with _end_effector(args.ee, holder) as (link, sim):
+            it = KRLInterpreter(backend, io=cell_io(link=link, sim=sim), file=prog.file,
+                                rsi=rsi_factory(cfg, backend, sensor=sensor, cycle_s=args.cycle_ms / 1000,
+                                                realtime=not args.fast, logs=logs,
+                                                clock=lambda: it.t))
+            holder["it"] = it
             res = it.run(prog, dat, dat_file=prog.dat_file)
-        finally:
-            if link is not None:
-                link.close()
-            if srv is not None:
-                srv.stop()
         if args.out:
             write_trace(res, args.out)
         if args.log and logs:
-            from twin.comms.rsi_log import CycleLog
-
-            merged = CycleLog()
-            for lg in logs:
-                merged.rows.extend(lg.rows)
-            merged.write(args.log)
+            _write_rsi_log(logs, args.log)
         _print({"program": res.summary(), "rsi_sessions": res.rsi})
         return 0
     ctrl = RSIController(cfg, backend, cycle_s=args.cycle_ms / 1000)
@@ -188,9 +197,6 @@ def _cmd_krl_run(args) -> int:
     prog, dat = load_program(args.file, args.dat)   # parse first: a syntax error writes nothing
     backend = _robot_backend(args)
     holder: dict = {}
-    link, sim, srv = _end_effector(args.ee, holder)
-    io = cell_io(link=link, sim=sim, inputs=_inputs(args.inputs),
-                 operator_delay_s=None if args.no_operator else args.operator_s)
     rsi = None
     logs: list = []
     if args.rsi_config:
@@ -202,25 +208,17 @@ def _cmd_krl_run(args) -> int:
         sensor = _hostport(args.sensor, "--sensor") if args.sensor else (cfg.ip, cfg.port)
         rsi = rsi_factory(cfg, backend, sensor=sensor, cycle_s=args.cycle_ms / 1000, realtime=not args.fast, logs=logs,
                           clock=lambda: holder["it"].t if "it" in holder else 0.0)
-    it = KRLInterpreter(backend, io=io, rsi=rsi, file=prog.file, max_wait_s=args.max_wait)
-    it.max_motions = args.max_motions
-    holder["it"] = it
-    t0 = time.perf_counter()
-    try:
+    with _end_effector(args.ee, holder) as (link, sim):
+        io = cell_io(link=link, sim=sim, inputs=_inputs(args.inputs),
+                     operator_delay_s=None if args.no_operator else args.operator_s)
+        it = KRLInterpreter(backend, io=io, rsi=rsi, file=prog.file, max_wait_s=args.max_wait)
+        it.max_motions = args.max_motions
+        holder["it"] = it
+        t0 = time.perf_counter()
         res = it.run(prog, dat, dat_file=prog.dat_file)
-    finally:
-        if link is not None:
-            link.close()
-        if srv is not None:
-            srv.stop()
     out = write_trace(res, args.out)
     if logs:
-        from twin.comms.rsi_log import CycleLog
-
-        merged = CycleLog()
-        for lg in logs:
-            merged.rows.extend(lg.rows)
-        merged.write(out / "rsi.csv")
+        _write_rsi_log(logs, out / "rsi.csv")
     s = res.summary()
     s["wall_s"] = round(time.perf_counter() - t0, 3)
     s.pop("events", None)

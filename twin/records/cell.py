@@ -89,62 +89,57 @@ class CellGeometry(Record):
         return VACUUM_DP * math.pi * (self.cup_diameter_m / 2) ** 2 * SEAL_EFFICIENCY * vacuum_level
 
 
-def _geoms(path: Path, what: str):
+def _geom(path: Path, what: str, name: str, role: str):
+    """The ``<geom name=name>`` element of the ``what`` model at ``path``."""
     try:
-        return ET.parse(path).getroot().iter("geom")
+        root = ET.parse(path).getroot()
     except (OSError, ET.ParseError) as exc:
         raise ConfigError(f"{path}: cannot read the {what} model ({exc})") from None
+    for g in root.iter("geom"):
+        if g.get("name") == name:
+            return g
+    raise ConfigError(f"{path}: no geom named {name} ({role})")
+
+
+def _floats(g, attr: str, default: str = "") -> list[float]:
+    """The numbers of attribute ``attr`` of element ``g`` ([] when one is not a number)."""
+    try:
+        return [float(x) for x in (g.get(attr) or default).split()]
+    except ValueError:
+        return []
 
 
 def station_table(path: str | Path = STATION_XML) -> tuple[float, float, float, float]:
     """``(x0, y0, x1, y1)`` (m, station frame) of the tracking station's ``table_top`` box."""
     path = Path(path)
-    for g in _geoms(path, "tracking station"):
-        if g.get("name") == "table_top":
-            try:
-                pos = [float(x) for x in (g.get("pos") or "0 0 0").split()]
-                size = [float(x) for x in (g.get("size") or "").split()]
-            except ValueError:
-                pos, size = [], []
-            if len(pos) == 3 and len(size) == 3 and size[0] > 0 and size[1] > 0:
-                return (pos[0] - size[0], pos[1] - size[1], pos[0] + size[0], pos[1] + size[1])
-            raise ConfigError(f"{path}: geom table_top has pos={g.get('pos')!r} size={g.get('size')!r}; "
-                              "expected a box (three numbers each)")
-    raise ConfigError(f"{path}: no geom named table_top (the station's table)")
+    g = _geom(path, "tracking station", "table_top", "the station's table")
+    pos, size = _floats(g, "pos", "0 0 0"), _floats(g, "size")
+    if len(pos) == 3 and len(size) == 3 and size[0] > 0 and size[1] > 0:
+        return (pos[0] - size[0], pos[1] - size[1], pos[0] + size[0], pos[1] + size[1])
+    raise ConfigError(f"{path}: geom table_top has pos={g.get('pos')!r} size={g.get('size')!r}; "
+                      "expected a box (three numbers each)")
 
 
 def punch_blade_length(path: str | Path = END_EFFECTOR_XML) -> float:
     """Length (m) of the punch's working edge: the ``punch_tip`` capsule of the end effector model."""
     path = Path(path)
-    for g in _geoms(path, "end effector"):
-        if g.get("name") == "punch_tip":
-            try:
-                v = [float(x) for x in (g.get("fromto") or "").split()]
-            except ValueError:
-                v = []
-            if len(v) == 6:
-                length = math.dist(v[:3], v[3:])
-                if length > 0:
-                    return length
-            raise ConfigError(f"{path}: geom punch_tip has fromto={g.get('fromto')!r}; expected six numbers "
-                              "spanning the blade's edge")
-    raise ConfigError(f"{path}: no geom named punch_tip (the punch blade's edge)")
+    g = _geom(path, "end effector", "punch_tip", "the punch blade's edge")
+    v = _floats(g, "fromto")
+    if len(v) == 6 and math.dist(v[:3], v[3:]) > 0:
+        return math.dist(v[:3], v[3:])
+    raise ConfigError(f"{path}: geom punch_tip has fromto={g.get('fromto')!r}; expected six numbers "
+                      "spanning the blade's edge")
 
 
 def cup_diameter(path: str | Path = END_EFFECTOR_XML) -> float:
     """Diameter (m) of the suction cup: twice the radius of the end effector model's ``cup`` cylinder."""
     path = Path(path)
-    for g in _geoms(path, "end effector"):
-        if g.get("name") == "cup":
-            try:
-                size = [float(x) for x in (g.get("size") or "").split()]
-            except ValueError:
-                size = []
-            if g.get("type") == "cylinder" and len(size) == 2 and size[0] > 0:
-                return 2.0 * size[0]
-            raise ConfigError(f"{path}: geom cup has type={g.get('type')!r} size={g.get('size')!r}; expected a "
-                              "cylinder (radius, half-height)")
-    raise ConfigError(f"{path}: no geom named cup (the suction cup)")
+    g = _geom(path, "end effector", "cup", "the suction cup")
+    size = _floats(g, "size")
+    if g.get("type") == "cylinder" and len(size) == 2 and size[0] > 0:
+        return 2.0 * size[0]
+    raise ConfigError(f"{path}: geom cup has type={g.get('type')!r} size={g.get('size')!r}; expected a "
+                      "cylinder (radius, half-height)")
 
 
 def _vec3(tab: dict, key: str, where: str) -> tuple[float, float, float]:
