@@ -166,6 +166,13 @@ def plot_layout(layout, graph, path: Path, title: str = "") -> Path:
     ax.set_title(title or f"{layout.scene}: {len(layout.placed())} pieces in {len(specs)} strips, "
                  f"cost {layout.cost:.2f} m², unused {len(layout.unused)}", fontsize=9)
     fig.tight_layout()
+    return _save_figure(fig, path)
+
+
+def _save_figure(fig, path: Path) -> Path:
+    """Write a matplotlib figure as PNG via a temporary file and rename; closes the figure."""
+    import matplotlib.pyplot as plt
+
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp.png")
@@ -212,16 +219,8 @@ def mesh3d_figure(vertices, faces, facecolors, title: str = "", colorbar=None, f
 
 def plot_mesh3d(vertices, faces, face_metal, path: Path, title: str = "") -> Path:
     """A 3D view (PNG) of a mesh: faces coloured by metal, edges drawn."""
-    import matplotlib.pyplot as plt
-
-    fig = mesh3d_figure(vertices, faces, [METAL_COLOURS.get(m, "#dddddd") for m in face_metal], title)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp.png")
-    fig.savefig(tmp)
-    plt.close(fig)
-    tmp.replace(path)
-    return path
+    return _save_figure(mesh3d_figure(vertices, faces, [METAL_COLOURS.get(m, "#dddddd") for m in face_metal], title),
+                        path)
 
 
 def run_layout(scene_path: str | Path, out: str | Path, stock: str | None = None, seed: int = 0,

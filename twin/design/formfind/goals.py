@@ -32,14 +32,8 @@ class                  k     what it asks
 :class:`FoldAngle`     4     bend angle at a fold reaches its target (signed: + mountain)
 :class:`MountainValley` 4    a fold bends the assigned way (inequality)
 :class:`Straightness`  3     three consecutive polyline points at 180° (smooth corrugation)
-:class:`InsideRegion`  1     a pattern point stays inside its piece's allowed region (the
-                             stock outline, less a small safety margin)
-:class:`Usage`         1     a pattern point stays where the layout placed it on the
-                             stock (maximal object usage, least offcut)
-:class:`FlapInside`    2     the joint-overlap flap on a pattern edge stays inside the
-                             stock outline (the joint-overlap offset)
-:class:`EdgeMatch`     4     two neighbours' pattern edges have equal length
-:class:`LineRatio`     3     a fold end sits on its outline edge at a set length ratio
+(the 2D goals)         –     InsideRegion, Usage, FlapInside, EdgeMatch, LineRatio: the
+                             table in :mod:`.goals2d`
 =====================  ====  =========================================================
 
 Angles are bend angles: 0 flat, positive a mountain (the ridge points along the faces'
