@@ -30,11 +30,8 @@ def _section_inertia(sec, t):
     return sum(t * l * (b[1] - a[1]) ** 2 / 12 + t * l * ((a[1] + b[1]) / 2 - zc) ** 2 for l, (a, b) in zip(lengths, segs))
 
 
-def test_matches_opensees_shelldkgq_on_a_distorted_plate_in_and_out_of_plane():
-    nodes, quads = grid(1.0, 0.8, 6, 5)
-    rng = np.random.default_rng(0)
-    inner = (nodes[:, 0] > 1e-9) & (nodes[:, 0] < 1 - 1e-9) & (nodes[:, 1] > 1e-9) & (nodes[:, 1] < 0.8 - 1e-9)
-    nodes[inner, :2] += rng.uniform(-0.04, 0.04, (inner.sum(), 2))
+def test_matches_opensees_shelldkgq_on_a_distorted_plate_in_and_out_of_plane(distorted_plate):
+    nodes, quads = distorted_plate
     fixed = np.zeros((len(nodes), 6), bool)
     fixed[nodes[:, 0] < 1e-9] = True
     loads = np.zeros((len(nodes), 6))

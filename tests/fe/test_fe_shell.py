@@ -192,14 +192,11 @@ def test_dkq_bends_a_clamped_panel_two_elements_wide_exactly_where_mitc4_is_rigi
     assert out["dkq"] == pytest.approx(1.0, abs=0.002)
 
 
-def test_dkq_matches_opensees_shelldkgq_on_a_distorted_plate():
+def test_dkq_matches_opensees_shelldkgq_on_a_distorted_plate(distorted_plate):
     pytest.importorskip("openseespy")
     from twin.design.fe.opensees import solve_opensees
 
-    nodes, quads = grid(1.0, 0.8, 6, 5)
-    rng = np.random.default_rng(0)
-    inner = (nodes[:, 0] > 1e-9) & (nodes[:, 0] < 1 - 1e-9) & (nodes[:, 1] > 1e-9) & (nodes[:, 1] < 0.8 - 1e-9)
-    nodes[inner, :2] += rng.uniform(-0.04, 0.04, (inner.sum(), 2))
+    nodes, quads = distorted_plate
     fixed = np.zeros((len(nodes), 6), bool)
     fixed[nodes[:, 0] < 1e-9] = True
     fixed[nodes[:, 1] < 1e-9, 2] = True
