@@ -8,11 +8,14 @@ Runs, on the same goals and from the same start:
 
 For each: time and iterations of both solvers through ``form_find`` (the same stop test:
 goals settled, then max planarity <= 0.5 mm and every cut inside its outline, with the
-same escalation), their residuals; then the "equal residual" ratio: the explicit solver,
-from the same start on the same goals, run until its energy is within 0.1 % of the
-projective solver's final energy (or its time cap, then the ratio is a lower bound), and the
-other way round: the projective solver until it reaches the energy DR ended with.  And the
-fast mode (stop as soon as the thresholds hold, 2 mm inset) for both solvers.  Times are CPU
+same escalation), their residuals, settled and in the fast mode (stop as soon as the
+thresholds hold, 2 mm inset).  Then "at equal residual", on the issue's own residual
+report (max planarity, max and mean target distance, boundary violations, edge mismatch):
+both solvers from the same start on the same goals with no stop test, their residuals
+recorded along the way, and each one's time to a report at least as good as the other's
+on all five (DR capped; not reaching it gives a lower bound).  Where the two solvers end:
+energies, gradients, and the projective solver restarted from DR's end state (does DR
+crawl, or has it settled in another equilibrium?).  Times are CPU
 seconds of this process (``time.process_time``; wall beside them: the machine is shared),
 measured after a warm-up that loads the compiled goal kernels; the kernels' first compile
 (empty numba cache, in a subprocess) and the numpy-only fast mode are measured separately.
@@ -40,12 +43,18 @@ from twin.design.formfind.synthetic import Sphere, corrugated_strips
 from twin.design.formfind.system import GoalSystem
 
 
-def fast_case(model, dr_seconds: float) -> dict:
-    """The fast mode (:data:`~twin.design.formfind.bridge.FAST`: stop as soon as the residual
-    thresholds hold, 2 mm inset) for both solvers: the same model, stop test and thresholds."""
+def fast_model(model):
+    """``model`` with the fast mode's safety inset on every piece (a copy)."""
     m = copy.deepcopy(model)
     for p in m.pieces:
         p.margin = FAST["margin"]
+    return m
+
+
+def fast_case(model, dr_seconds: float) -> dict:
+    """The fast mode (:data:`~twin.design.formfind.bridge.FAST`: stop as soon as the residual
+    thresholds hold, 2 mm inset) for both solvers: the same model, stop test and thresholds."""
+    m = fast_model(model)
     out = {}
     for solver in ("projective", "dr"):
         c0 = time.process_time()
@@ -64,53 +73,86 @@ def fast_case(model, dr_seconds: float) -> dict:
     return out
 
 
+#: the residuals the issue's floor compares ("at equal residual"): a state is at least as good
+#: as another when none of these is larger
+FLOOR_RESIDUALS = ("max_planarity_mm", "max_target_distance_mm", "mean_target_distance_mm", "boundary_violations",
+                   "max_edge_mismatch_mm")
+
+
+def trajectory(model, solver: str, max_iter: int, max_cpu: float, every: int) -> dict:
+    """One solver from the model's start with no stop test: the residual report every
+    ``every`` iterations, ``[(iteration, solver CPU s, residuals)]`` (the CPU of the
+    residual checks themselves is taken out), and the final points and energy."""
+    from twin.design.formfind.residuals import residuals
+
+    b = build(model)
+    system = GoalSystem(len(b.P0), b.groups, fixed=b.fixed)
+    eng = ProjectiveSolver(system) if solver == "projective" else DynamicRelaxationSolver(system)
+    rec: list = []
+    st = {"check": 0.0, "it": 0}
+    c0 = time.process_time()
+
+    def check(P):
+        t = time.process_time()
+        st["it"] += every
+        r = residuals(b, P, exact_boundary=True)
+        rec.append((st["it"], t - c0 - st["check"], {k: r[k] for k in FLOOR_RESIDUALS}))
+        st["check"] += time.process_time() - t
+        return t - c0 - st["check"] > max_cpu
+
+    res = eng.solve(b.P0, StopRule(move_tol=0.0, max_iter=max_iter, check=check, check_every=every, early=True))
+    p, bb, KP, E = system.state(res.P)
+    return {"rec": rec, "P": res.P, "energy": E, "gradient": float(np.abs((KP - bb)[system.free]).max()),
+            "system": system, "built": b}
+
+
+def first_as_good(rec: list, ref: dict):
+    """The first ``(iteration, CPU s)`` of ``rec`` at least as good as ``ref`` on every floor
+    residual, or ``None``."""
+    return next(((it, t) for it, t, r in rec if all(r[k] <= ref[k] for k in FLOOR_RESIDUALS)), None)
+
+
+def equal_residual(model, fin: dict, dr_cpu: float) -> dict:
+    """Each solver's time to a residual report at least as good as the other solver's
+    ``fin`` (on all five floor residuals), from trajectories of both on ``model``, and where
+    the two settle: the energies and gradients at the ends, and the projective solver
+    restarted from DR's end state."""
+    proj = trajectory(model, "projective", 3000, 20.0, 1)
+    dr = trajectory(model, "dr", 10**8, dr_cpu, 10)
+    refs = {s: {k: fin[s][k] for k in FLOOR_RESIDUALS} for s in ("projective", "dr")}
+    out = {"projective_to_dr": first_as_good(proj["rec"], refs["dr"]),
+           "dr_to_projective": first_as_good(dr["rec"], refs["projective"]), "refs": refs,
+           "projective_to_own": first_as_good(proj["rec"], refs["projective"]),
+           "dr_to_own": first_as_good(dr["rec"], refs["dr"]),
+           "dr_searched": (dr["rec"][-1][0], dr["rec"][-1][1]) if dr["rec"] else (0, 0.0)}
+    # is DR slow or elsewhere? the projective solver from DR's end state, on the same goals
+    again = ProjectiveSolver(dr["system"]).solve(dr["P"], StopRule(move_tol=0.0, max_iter=300))
+    out["basins"] = {"projective_energy": proj["energy"], "projective_gradient": proj["gradient"],
+                     "dr_energy": dr["energy"], "dr_gradient": dr["gradient"],
+                     "projective_from_dr_energy": again.energy,
+                     "last": {"projective": proj["rec"][-1][2] if proj["rec"] else {},
+                              "dr": dr["rec"][-1][2] if dr["rec"] else {}}}
+    return out
+
+
 def run_case(name: str, model, dr_seconds: float) -> dict:
-    """Both solvers through :func:`form_find` (same stop test and escalation), then the
-    raw DR from the same start until it reaches the projective solver's final energy."""
+    """Both solvers through :func:`form_find` (same stop test and escalation), settled and
+    fast, then each solver's time to the other's residuals (:func:`equal_residual`)."""
     b = build(model)
     out = {"case": name, "faces": len(model.faces), "pieces": len(model.pieces), "points": len(b.P0)}
     out["fast"] = fast_case(model, dr_seconds)
-    finals = {}
     cpu = {}
     for solver in ("projective", "dr"):
         c0 = time.process_time()
         r = form_find(model, solver=solver, max_seconds=20.0 if solver == "projective" else dr_seconds)
         cpu[solver] = time.process_time() - c0
-        finals[solver] = r
         out[solver] = {"converged": r.converged, "iterations": r.iterations, "seconds": round(r.seconds, 3),
                        "cpu": round(cpu[solver], 3), "energy": r.result.energy, "escalations": r.escalations,
                        **{k: (round(v, 4) if isinstance(v, float) else v) for k, v in r.residuals.items()
                           if k != "violating_pieces"}}
     out["ratio_stop_test"] = round(cpu["dr"] / cpu["projective"], 1)
-    # equal residual: the same goals (weights as the projective run ended with) and start,
-    # DR until its energy is within 0.1 % of the projective solver's final energy
-    rp = finals["projective"]
-    target = rp.result.energy * 1.001
-    system = GoalSystem(len(b.P0), rp.built.groups, fixed=b.fixed)  # the escalated weights
-    c0 = time.process_time()
-    dr = DynamicRelaxationSolver(system)
-    rd = dr.solve(b.P0, StopRule(move_tol=np.inf, max_iter=10**7, max_seconds=dr_seconds,
-                                 check=lambda P: system.energy(P, system.project(P)) <= target, check_every=10))
-    td = time.process_time() - c0
-    out["equal_energy_target"] = target
-    out["dr_reached"] = bool(rd.converged)
-    out["dr_s_to_equal_energy"] = round(td, 3)
-    out["dr_iterations_to_equal_energy"] = rd.iterations
-    out["dr_final_energy"] = system.energy(rd.P, system.project(rd.P))
-    out["ratio_equal_energy"] = round(td / cpu["projective"], 1)
-    # the other way: the projective solver from the same start on the same goals until its
-    # energy is within 0.1 % of the energy the settled DR run ended with
-    rdr = finals["dr"]
-    target_dr = rdr.result.energy * 1.001
-    system2 = GoalSystem(len(b.P0), rdr.built.groups, fixed=b.fixed)  # DR's escalated weights
-    c0 = time.process_time()
-    eng = ProjectiveSolver(system2)
-    rp2 = eng.solve(b.P0, StopRule(move_tol=0.0, max_iter=10**5, max_seconds=20.0, early=True,
-                                   check=lambda P: system2.energy(P, system2.project(P)) <= target_dr, check_every=1))
-    tp = time.process_time() - c0
-    out["projective_to_dr_energy"] = {"reached": bool(rp2.converged), "iterations": rp2.iterations,
-                                      "cpu": round(tp, 3), "dr_iterations": rdr.iterations,
-                                      "dr_cpu": round(cpu["dr"], 3), "ratio": round(cpu["dr"] / tp, 1)}
+    out["equal_residual"] = {"settled": equal_residual(model, out, dr_seconds),
+                             "fast": equal_residual(fast_model(model), out["fast"], dr_seconds)}
     return out
 
 
@@ -235,19 +277,34 @@ def main() -> None:
         print(f"  fast    projective, numpy projections: it={fc['projective_numpy']['iterations']} "
               f"cpu={fc['projective_numpy']['cpu']:.3f}s")
         print(f"  DR/projective, fast stop test (same thresholds): {fc['ratio']}x CPU, {fc['ratio_iterations']}x iterations")
-        reach = "reached" if r["dr_reached"] else "NOT reached"
-        print(f"  DR to the projective settled energy (<= {r['equal_energy_target']:.5e}): {reach} after "
-              f"{r['dr_iterations_to_equal_energy']} it, {r['dr_s_to_equal_energy']} s CPU (energy then "
-              f"{r['dr_final_energy']:.5e}) -> ratio {'>= ' if not r['dr_reached'] else ''}{r['ratio_equal_energy']}x")
-        pd = r["projective_to_dr_energy"]
-        print(f"  projective to the DR settled energy: {'reached' if pd['reached'] else 'NOT reached'} after "
-              f"{pd['iterations']} it, {pd['cpu']} s CPU (DR: {pd['dr_iterations']} it, {pd['dr_cpu']} s) "
-              f"-> ratio {pd['ratio']}x")
+        for mode, er in r["equal_residual"].items():
+            hd, hp = er["dr_to_projective"], er["projective_to_dr"]
+            n, t = er["dr_searched"]
+            print(f"  equal residual ({mode}: all of {', '.join(FLOOR_RESIDUALS)} at most the other's):")
+            po, do = er["projective_to_own"], er["dr_to_own"]
+            print(f"    the projective result ({_fmt(er['refs']['projective'])}): projective "
+                  + (f"{po[0]} it, {po[1]:.3f} s" if po else "-") + "; DR "
+                  + (f"{hd[0]} it, {hd[1]:.3f} s" if hd else f"NOT reached in {n} it, {t:.1f} s")
+                  + (f" -> {'>= ' if not hd else ''}{(hd[1] if hd else t) / po[1]:.1f}x" if po else ""))
+            print(f"    the DR result ({_fmt(er['refs']['dr'])}): DR "
+                  + (f"{do[0]} it, {do[1]:.3f} s" if do else "-") + "; projective "
+                  + (f"{hp[0]} it, {hp[1]:.3f} s" if hp else "NOT reached")
+                  + (f" -> {do[1] / hp[1]:.1f}x" if (hp and do) else ""))
+            bs = er["basins"]
+            print(f"    ends: projective E={bs['projective_energy']:.5e} |grad|max={bs['projective_gradient']:.1e} "
+                  f"({_fmt(bs['last']['projective'])}); DR E={bs['dr_energy']:.5e} |grad|max={bs['dr_gradient']:.1e} "
+                  f"({_fmt(bs['last']['dr'])}); projective restarted from DR's end: E={bs['projective_from_dr_energy']:.5e}")
     if e2e:
         for mode, x in e2e.items():
             print(f"\nend to end form_find_graph(mode={mode!r}) on the canopy: {x['cpu']} s CPU, {x['wall']} s wall "
                   f"(median), {x['iterations']} it, converged={x['converged']}, planarity {x['max_planarity_mm']} mm, "
                   f"target mean {x['mean_target_distance_mm']} mm, fold error {x['max_fold_angle_error_deg']} deg")
+
+
+def _fmt(r: dict) -> str:
+    """A floor residual report in one short string."""
+    return (f"planarity {r['max_planarity_mm']:.2f} mm, target {r['max_target_distance_mm']:.1f}/"
+            f"{r['mean_target_distance_mm']:.2f} mm, {r['boundary_violations']} outside, edge {r['max_edge_mismatch_mm']:.2f} mm")
 
 
 if __name__ == "__main__":
