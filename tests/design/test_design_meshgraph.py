@@ -213,3 +213,70 @@ def test_splits_are_on_by_default_and_leave_the_canopy_default_layout_alone():
     L_off, g_off = inp.layout(replace(p, split_at=()))
     assert not any(L_on.stats["splits"])
     assert g_on == g_off
+
+
+def test_fold_bends_on_the_barrel_arch_are_the_flank_share_of_its_curvature(arch):
+    """Theory: along a barrel arch (radius R) the corrugation's cross-section turns rigidly
+    about the cylinder axis, by d/R between two face centres d apart; a fold line across a
+    flank tilted by phi to the surface takes the component about itself, cos(phi) d/R (the
+    rest, sin(phi) d/R, turns the flank in its own plane: the trapezoid pieces' long side).
+    fold_bends measures the placed faces; checked on near-transverse folds (|t_l - t_r| <
+    1 cm), tilt from the strip's rise and flank width there."""
+    from twin.design.meshgraph import fold_bends
+
+    sc, L, g = arch
+    R = 0.75 / np.sin(np.pi / 3)  # the preset's circle (twin.design.surface._arch)
+    th = fold_bends(g)
+    assert np.all(th > 0)  # all mountains, as assigned
+    placed, checked = L.placed(), 0
+    for k, fe in enumerate(g.fold_edges):
+        p = placed[g.face_piece[fe.faces[0]]]
+        if len(p.fold_stations) != 1 or abs(p.fold_stations[0][0] - p.fold_stations[0][1]) > 0.01:
+            continue
+        sp = L.specs[p.strip]
+        t = 0.5 * sum(p.fold_stations[0])
+        rise = np.interp(t, sp.stations, sp.depths) / sp.lanes
+        w = np.interp(t, sp.stations, sp.widths)
+        cos_phi = np.sqrt(w * w - rise * rise) / w
+        d = fe.target_angle * R  # the graph's target is |k_a| d with k_a = -1/R
+        assert th[k] == pytest.approx(cos_phi * d / R, rel=0.03), (k, th[k], cos_phi * d / R)
+        checked += 1
+    assert checked >= 5
+
+
+@pytest.fixture(scope="module")
+def scene_graphs():
+    """Mesh graphs of the canopy, vault3 and saddle scenes from their stocks (grouping seed 0)."""
+    from twin.design.cli import DesignInputs
+
+    out = {}
+    for name in ("canopy", "vault3", "saddle"):
+        inp = DesignInputs(ROOT / "scenes" / f"{name}.toml", seed=0)
+        out[name] = (inp.scene, *inp.layout(GroupingParams(seed=0)))
+    return out
+
+
+@pytest.mark.parametrize("name", ["canopy", "vault3", "saddle"])
+def test_fold_kinds_agree_with_the_bends_the_placement_lays_out(scene_graphs, name):
+    """Every fold of 5 degrees or more is bent the assigned way in the graph's own placement
+    (its faces' mean planes); of those of 3 degrees or more at most 3 % are not (measured: 0
+    of 56 canopy, 0 of 119 vault3, 1 of 111 saddle; the few small ones that disagree lie
+    near the supports, where the depth changes fast and the flanks twist).  Vault and saddle sag away from their upward normals along
+    the span: all mountains; flipping every kind would contradict the placement nearly
+    everywhere."""
+    from twin.design.meshgraph import fold_bends
+
+    sc, L, g = scene_graphs[name]
+    th = np.degrees(fold_bends(g))
+    sgn = np.array([1.0 if fe.kind == "mountain" else -1.0 for fe in g.fold_edges])
+    tgt = np.degrees([fe.target_angle for fe in g.fold_edges])
+    wrong = th * sgn < 0
+    assert len(g.fold_edges) >= 50
+    assert not np.any(wrong & (tgt >= 5.0))
+    big = tgt >= 3.0
+    assert big.sum() >= 20 and (wrong & big).sum() <= 0.03 * big.sum()
+    assert wrong.sum() <= 0.1 * len(th)
+    if name in ("vault3", "saddle"):
+        n_up = span_surface(sc).normals(np.full(1, 0.5), np.full(1, 0.5))[0]
+        assert n_up[2] > 0.9 and set(fe.kind for fe in g.fold_edges) == {"mountain"}
+    assert (th * -sgn < 0).sum() >= 0.85 * len(th)  # the opposite kinds: wrong nearly everywhere

@@ -15,7 +15,19 @@ From a :class:`Layout` (the grouping's matrix) and its scene:
   normal by ±depth/2 (ridges +, valleys and free edges -; a flat seam between two lanes of
   one flank at its share of the rise) so the corrugation is there from the start;
 * fold lines inside a piece follow the span curvature: convex seen from the normal side is
-  a mountain; the target bend angle is |k_a| times the distance between the face centres;
+  a mountain; the target bend angle is |k_a| times the distance between the face centres
+  (k_a signed by the surface normal, so a span that sags away from the normal side - arch,
+  vault, saddle along its span - folds in mountains).  :func:`fold_bends` measures the
+  bend the placement itself has at each fold, between the two faces' mean planes: about
+  cos(flank tilt) times the target (a fold line takes only the turn about itself), and of
+  the kind's sign at every fold of 5° or more on every scene preset (of 3° or more: all
+  but one of 230 on vault3 and saddle, grouping seed 0).  Where the depth changes along
+  the span (between two supports, shallow at both) the placed flanks twist - their rise
+  changes, and no fold line across them can turn about the span direction - so a face
+  has no single plane there: read from one corner of each face, as a hinge goal does at
+  the start, a fold of a few degrees can look bent either way.  That twist comes from
+  the depth profile, not from the folds; form-finding has to take it up (the fold-angle
+  residuals in ``tests/design/test_formfind_scenes.py``);
 * a corrugation split at a station (the grouping's ``split_at``: its lane count changes
   there) joins across a *transition joint*: strips are paired by seam, not by index
   (:func:`twin.design.analysis.neighbours`), and the wider piece's end edge gets a vertex
@@ -35,7 +47,7 @@ import numpy as np
 
 from twin.records.design import DesignScene, FoldEdge, Layout, MeshGraph, NeighbourEdge
 
-__all__ = ["build_mesh_graph", "mesh_summary"]
+__all__ = ["build_mesh_graph", "mesh_summary", "fold_bends"]
 
 
 _SURF: dict[int, tuple] = {}
@@ -343,6 +355,42 @@ def _edge_vertex(v2, v_tau, vp, V3, faces, face_piece, va, vb, b, seam_b, twin, 
                 faces[fi] = face[:q + 1] + (vi,) + face[q + 1:]
                 return vi
     raise ValueError(f"no face has the edge {lo}-{hi}")
+
+
+def fold_bends(g: MeshGraph) -> np.ndarray:
+    """Signed bend (rad, + mountain) of each of ``g.fold_edges`` in the graph's own initial
+    placement, shape (F,).
+
+    The dihedral about the fold line between its two faces' mean planes (Newell normals of
+    the faces as oriented in the graph: counter-clockwise seen from the target's normal
+    side), positive where the second face turns away from the first one's normal, i.e. the
+    fold is convex seen from the normal side (the sign convention of
+    :func:`twin.design.formfind.goals.signed_fold_angle`).  Only the turn about the fold
+    line counts: the rest of the rotation between the two planes (the flank's twist where
+    the depth changes along the span, its in-plane turn on a curved span) is no bend.
+    """
+    if not g.fold_edges:
+        return np.zeros(0)
+    V = np.asarray(g.vertices_3d, dtype=float)
+    nrm = np.zeros((len(g.faces), 3))
+    cen = np.zeros((len(g.faces), 3))
+    for fi, f in enumerate(g.faces):
+        P = V[list(f)]
+        nrm[fi] = np.sum(np.cross(P, np.roll(P, -1, axis=0)), axis=0)
+        cen[fi] = P.mean(axis=0)
+    nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
+    i = np.array([fe.v0 for fe in g.fold_edges])
+    j = np.array([fe.v1 for fe in g.fold_edges])
+    fa = np.array([fe.faces[0] for fe in g.fold_edges])
+    fb = np.array([fe.faces[1] for fe in g.fold_edges])
+    na, nb = nrm[fa], nrm[fb]
+    e = V[j] - V[i]
+    e /= np.linalg.norm(e, axis=1, keepdims=True)
+    # orient the hinge counter-clockwise along face a: a lies left of it seen from a's normal
+    e *= np.where(np.einsum("ij,ij->i", np.cross(na, e), cen[fa] - V[i]) < 0, -1.0, 1.0)[:, None]
+    pa = na - np.einsum("ij,ij->i", na, e)[:, None] * e
+    pb = nb - np.einsum("ij,ij->i", nb, e)[:, None] * e
+    return np.arctan2(np.einsum("ij,ij->i", np.cross(pa, pb), e), np.einsum("ij,ij->i", pa, pb))
 
 
 def mesh_summary(g: MeshGraph) -> dict:
