@@ -1,4 +1,5 @@
-"""Form-finding goals: each projection lands on its constraint set (independent checks)."""
+"""Form-finding goals: each projection lands on its constraint set, or (the goals with an energy
+of their own) its gradient is that energy's (independent checks)."""
 
 from __future__ import annotations
 
@@ -45,20 +46,116 @@ def test_isometry_keeps_a_rigid_image():
     assert np.all(p[4:, 2] == 0.0)
 
 
-@pytest.mark.parametrize("target_deg", [-90.0, -10.0, 0.0, 35.0, 120.0])
-def test_fold_angle_projection_reaches_target(target_deg):
+def _fold(theta_deg, rng, ha=1.0, hb=1.0, sa=0.5, sb=0.5):
+    """A fold (i, j, a, b): hinge along x of length 1, wing a at height ``ha`` over +y, wing
+    b at height ``hb`` bent down by ``theta``; a random rigid motion."""
+    th = np.radians(theta_deg)
+    X = np.array([[0, 0, 0], [1, 0, 0], [sa, ha, 0], [sb, -hb * np.cos(th), -hb * np.sin(th)]])
+    return X @ _rot(rng).T + rng.normal(size=3)
+
+
+def test_fold_gradient_matches_finite_differences():
     rng = np.random.default_rng(2)
-    R = _rot(rng)
-    # hinge along x, wing a at +y (face A: i, j, a is CCW with normal +z), wing b at -y bent down
-    th = np.radians(20.0)
-    X = np.array([[0, 0, 0], [1, 0, 0], [0.5, 1, 0], [0.5, -np.cos(th), -np.sin(th)]]) @ R.T
-    g = G.FoldAngle(idx=[[0, 1, 2, 3]], weight=1.0, angle=np.radians(target_deg))
-    assert np.degrees(g.current(X))[0] == pytest.approx(20.0, abs=1e-9)  # B bends down: mountain
-    p = g.project(X)[0]
-    assert np.degrees(G.signed_fold_angle(p[[0]], p[[1]], p[[2]], p[[3]]))[0] == pytest.approx(target_deg, abs=1e-9)
-    # distances to the hinge are kept (a rotation)
-    for w in (2, 3):
-        assert np.linalg.norm(p[w] - p[0]) == pytest.approx(np.linalg.norm(X[w] - X[0]), rel=1e-12)
+    X = np.stack([_fold(t, rng, *rng.uniform(0.1, 1.0, 2), *rng.uniform(-0.3, 1.3, 2))
+                  for t in rng.uniform(-150, 150, 30)])
+    th, gr = G.fold_gradient(X)
+    np.testing.assert_allclose(th, G.signed_fold_angle(X[:, 0], X[:, 1], X[:, 2], X[:, 3]), atol=1e-12)
+    h = 1e-6
+    for p in range(4):
+        for c in range(3):
+            Xp, Xm = X.copy(), X.copy()
+            Xp[:, p, c] += h
+            Xm[:, p, c] -= h
+            fd = (G.fold_gradient(Xp)[0] - G.fold_gradient(Xm)[0]) / (2 * h)
+            np.testing.assert_allclose(gr[:, p, c], fd, atol=1e-6 * np.abs(gr).max())
+    np.testing.assert_allclose(gr.sum(axis=1), 0.0, atol=1e-12)  # a translation does not bend
+
+
+@pytest.mark.parametrize("jit", [True, False])
+@pytest.mark.parametrize("target_deg", [-90.0, -10.0, 0.0, 35.0, 120.0])
+def test_fold_angle_step_is_gauss_newton_onto_the_target(target_deg, jit):
+    """The fold goal's point is a Gauss-Newton step onto its target angle (plus a second-order
+    term): moving there again and again reaches the target, quadratically once near, with
+    the wings at unequal heights and off the hinge's middle."""
+    G.set_jit(jit)
+    try:
+        rng = np.random.default_rng(2)
+        X = _fold(20.0, rng, ha=0.6, hb=0.25, sa=0.2, sb=0.7)
+        g = G.FoldAngle(idx=[[0, 1, 2, 3]], weight=1.0, angle=np.radians(target_deg))
+        assert np.degrees(g.current(X))[0] == pytest.approx(20.0, abs=1e-9)  # B bends down: mountain
+        err = [abs(20.0 - target_deg)]
+        for _ in range(12):
+            X = g.project(X)[0] + X.mean(axis=0)
+            err.append(abs(np.degrees(g.current(X))[0] - target_deg))
+        assert all(b < a for a, b in zip(err, err[1:]) if a > 1e-9)
+        assert err[4] < 1e-3 * err[0] and err[-1] < 1e-8  # quadratic near the target
+    finally:
+        G.set_jit(True)
+
+
+def test_fold_energy_is_the_squared_distance_to_the_target_set():
+    """``w delta^2 / |grad theta|^2`` against the true closest point (SLSQP), for small errors."""
+    from scipy.optimize import minimize
+
+    rng = np.random.default_rng(7)
+    X = _fold(25.0, rng, ha=0.5, hb=0.2, sa=0.1, sb=0.8)
+    for err_deg in (1.0, 0.1):
+        target = np.radians(25.0 - err_deg)
+        g = G.FoldAngle(idx=[[0, 1, 2, 3]], weight=1.0, angle=target)
+        p, off = g.project_energy(X)
+        E = float(np.sum((X - X.mean(0) - p[0]) ** 2)) + off
+
+        def angle(y):
+            y = y.reshape(4, 1, 3)
+            return G.signed_fold_angle(y[0], y[1], y[2], y[3])[0] - target
+
+        r = minimize(lambda y: float(np.sum((y - X.ravel()) ** 2)), X.ravel(), method="SLSQP",
+                     constraints=[{"type": "eq", "fun": angle}], options={"ftol": 1e-16, "maxiter": 200})
+        assert r.success
+        assert E == pytest.approx(r.fun, rel=0.05 * err_deg)  # first order in the error
+
+
+def _fd_consistent(group, P, mask=None, seed=0):
+    """Largest relative gap between ``2 (K P - G p)`` and a central difference of the
+    energy, along random directions (``mask`` (N, 3) zeroes components)."""
+    from twin.design.formfind.system import GoalSystem
+
+    s = GoalSystem(len(P), [group])
+    _, b, KP, _ = s.state(P)
+    grad = 2.0 * (KP - b)
+    rng = np.random.default_rng(seed)
+    gap = 0.0
+    for _ in range(6):
+        D = rng.normal(size=P.shape) * (1.0 if mask is None else mask)
+        h = 1e-6
+        fd = (s.state(P + h * D)[3] - s.state(P - h * D)[3]) / (2 * h)
+        an = float(np.sum(grad * D))
+        gap = max(gap, abs(fd - an) / max(abs(fd), abs(an), 1e-12))
+    return gap
+
+
+@pytest.mark.parametrize("jit", [True, False])
+def test_fold_and_flap_gradients_are_their_energies(jit):
+    """The goals whose energy is their own: the solver's gradient matches the energy's."""
+    G.set_jit(jit)
+    try:
+        rng = np.random.default_rng(11)
+        n = 40
+        X = np.stack([_fold(t, rng, *rng.uniform(0.1, 1.0, 2)) for t in rng.uniform(-120, 120, n)])
+        P = X.reshape(-1, 3)
+        idx = np.arange(4 * n).reshape(n, 4)
+        fa = G.FoldAngle(idx=idx, weight=rng.uniform(0.5, 2, n), angle=rng.uniform(-1, 1, n))
+        mv = G.MountainValley(idx=idx, weight=1.0, sign=rng.choice([-1.0, 1.0], n))
+        assert _fd_consistent(fa, P) < 1e-6
+        assert _fd_consistent(mv, P) < 1e-6
+        reg = G.Regions([np.array([[0, 0], [1, 0], [1.2, 0.8], [0.5, 0.5], [0, 1]], float)])
+        A = np.c_[rng.uniform(0, 1.2, (2 * n, 2)), np.zeros(2 * n)]
+        f = G.FlapInside(idx=np.arange(2 * n).reshape(n, 2), weight=1.0, regions=reg, region=np.zeros(n, int),
+                         width=rng.uniform(0.02, 0.3, n), side=rng.choice([-1.0, 1.0], n))
+        assert f.project_energy(A)[1] != 0.0  # some corners outside: the energy is its own
+        assert _fd_consistent(f, A, mask=np.array([1.0, 1.0, 0.0])) < 1e-6
+    finally:
+        G.set_jit(True)
 
 
 def test_fold_sign_is_intrinsic():
@@ -73,9 +170,13 @@ def test_mountain_valley_only_acts_when_violated():
     X = np.array([[0, 0, 0], [1, 0, 0], [0.5, 1, 0], [0.5, -1, -0.2]])
     ok = G.MountainValley(idx=[[0, 1, 2, 3]], weight=1.0, sign=1.0)
     np.testing.assert_allclose(ok.project(X), ok.apply(X), atol=1e-12)
+    assert ok.project_energy(X)[1] == 0.0
     bad = G.MountainValley(idx=[[0, 1, 2, 3]], weight=1.0, sign=-1.0)
-    p = bad.project(X)[0]
-    assert abs(G.signed_fold_angle(p[[0]], p[[1]], p[[2]], p[[3]])[0]) < 1e-12
+    for _ in range(6):  # Gauss-Newton steps onto flat, then it stops acting
+        X = bad.project(X)[0] + X.mean(axis=0)
+    th = G.signed_fold_angle(X[[0]], X[[1]], X[[2]], X[[3]])[0]
+    assert -np.radians(0.5) < th <= 0.0  # at most a small overshoot into the allowed side
+    assert bad.project_energy(X)[1] == 0.0
 
 
 def test_straightness_projects_onto_a_line():

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -207,3 +209,62 @@ def test_softer_start_metric_changes_the_path_not_the_answer():
     assert np.abs(out[1.0].P[: b.n3] - out[0.3].P[: b.n3]).max() < 1e-3
     with pytest.raises(ValueError, match="h0_scale"):
         ProjectiveSolver(GoalSystem(len(b.P0), b.groups, fixed=b.fixed), h0_scale=0.0)
+
+
+#: a steep-web canopy genome (flank angle gene 0.956) whose fast solve failed its line
+#: searches again and again before the fold goals' energy was made their own (143
+#: iterations, 407 energy evaluations, 3 escalations, not converged)
+STEEP = [0.376, 0.707, 0.342, 0.956, 0.231, 0.871, 0.505, 0.725, 0.535, 0.316, 0.494, 0.05]
+
+
+@pytest.fixture(scope="module")
+def steep_state():
+    """The steep canopy genome's model after 40 fast-mode iterations (where the line searches
+    failed): ``(built, system, points)``."""
+    from twin.design.cli import DesignInputs
+    from twin.design.formfind.bridge import FAST, model_from_graph
+    from twin.design.formfind.system import GoalSystem
+    from twin.design.genome import decode
+
+    inp = DesignInputs(Path(__file__).resolve().parents[2] / "scenes" / "canopy.toml")
+    _, graph = inp.layout(decode(np.array(STEEP), inp.pieces))
+    model, _ = model_from_graph(graph, inp.scene, margin=FAST["margin"])
+    r = form_find(model, stop="residual", max_iter=40, max_escalations=0)
+    return r.built, GoalSystem(len(r.P), r.built.groups, fixed=r.built.fixed), r.P
+
+
+def test_every_goal_gradient_is_its_energys_at_a_steep_state(steep_state):
+    """At a state where the old fold projection's gradient pointed uphill: each goal group's
+    gradient ``2 (K P - G p)`` against a central difference of its energy, along random
+    directions and along the plain (local-global) step; and that step descends."""
+    from twin.design.formfind.projective import ProjectiveSolver
+    from twin.design.formfind.system import GoalSystem
+
+    b, system, P = steep_state
+    F = system.free
+    eng = ProjectiveSolver(system)
+    _, bb, KP, E = system.state(P)
+    g = (KP - bb)[F]
+    D0 = np.zeros_like(P)
+    D0[F] = -eng._apply_Kinv(g)
+    rng = np.random.default_rng(0)
+    dirs = [D0 / np.abs(D0).max()]
+    for _ in range(3):
+        D = np.zeros_like(P)
+        D[F] = rng.normal(size=(len(F), 3))
+        D[b.n3:, 2] = 0.0  # the pattern stays in its plane
+        dirs.append(D / np.abs(D).max())
+    h = 1e-6  # a micrometre along each direction
+    for grp in system.groups:
+        s = GoalSystem(len(P), [grp], fixed=b.fixed)
+        _, bg, KPg, Eg = s.state(P)
+        for D in dirs:
+            an = 2.0 * float(np.sum((KPg - bg) * D))
+            fd = (s.state(P + h * D)[3] - s.state(P - h * D)[3]) / (2 * h)
+            # the pull's closest point comes from a bilinear table whose interpolated tangents
+            # are not the derivatives of its interpolated points: 0.5-3 % off here
+            tol = 5e-2 if grp.name == "pull" else 1e-3
+            assert abs(an - fd) <= tol * max(abs(an), abs(fd)) + 1e-9 * Eg, (grp.name, an, fd)
+    # the plain step descends: its directional derivative is negative and so is the change
+    assert float(np.sum(g * D0[F])) < 0
+    assert system.state(P + 1e-3 * D0)[3] < E

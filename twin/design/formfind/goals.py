@@ -29,7 +29,8 @@ class                  k     what it asks
 :class:`Planarity`     k     a face's vertices lie in one plane
 :class:`Isometry`      2k    a 3D face is a rigid image of its flat pattern (sheet does
                              not stretch); projects 3D face and pattern to a consensus
-:class:`FoldAngle`     4     bend angle at a fold reaches its target (signed: + mountain)
+:class:`FoldAngle`     4     bend angle at a fold reaches its target (signed: + mountain;
+                             its energy is its own, see the class)
 :class:`MountainValley` 4    a fold bends the assigned way (inequality)
 :class:`Straightness`  3     three consecutive polyline points at 180° (smooth corrugation)
 (the 2D goals)         –     InsideRegion, Usage, FlapInside, EdgeMatch, LineRatio: the
@@ -64,6 +65,7 @@ __all__ = [
     "LineRatio",
     "centring",
     "signed_fold_angle",
+    "fold_gradient",
     "Regions",
 ]
 
@@ -206,6 +208,12 @@ class GoalGroup:
         """Projection ``p`` of the current points, shape ``(g, r, 3)``."""
         raise NotImplementedError
 
+    def project_energy(self, P: np.ndarray) -> tuple[np.ndarray, float]:
+        """``(p, offset)``: the projection and what the group's energy exceeds
+        ``sum w ||A x - p||^2`` by (0 for a true closest-point projection; see
+        :class:`FoldAngle` for a goal whose energy is its own)."""
+        return self.project(P), 0.0
+
     def residual(self, P: np.ndarray) -> np.ndarray:
         """Per-member distance ``||A x - p||`` (m), shape ``(g,)``."""
         d = self.apply(P) - self.project(P)
@@ -300,9 +308,15 @@ class Planarity(GoalGroup):
 class Isometry(GoalGroup):
     """3D face ``idx[:, :k]`` is a rigid image of its flat pattern ``idx[:, k:]`` (z = 0).
 
-    The projection finds the best rotation ``R`` (3×2, orthonormal columns; Procrustes) and
-    the consensus flat shape ``U' = (C U + C X R) / 2``, then returns ``U' R^T`` for the 3D
-    face and ``U'`` for the pattern: the face stays isometric to what is cut from the sheet.
+    The projection finds the best rotation ``R`` (3×2, orthonormal columns) and the consensus
+    flat shape ``U' = (C U + C X R) / 2``, then returns ``U' R^T`` for the 3D face and ``U'``
+    for the pattern: the face stays isometric to what is cut from the sheet.  The closest
+    such pair maximises ``tr(R^T M) + |C X R|^2 / 2`` (``M = (C X)^T C U``): Procrustes
+    (``R`` the polar factor of ``M``) drops the second term, exact only for a planar face;
+    one majorisation step ``R <- polar(S R + M)`` (``S = (C X)^T C X``; it never lowers the
+    objective, which is convex in ``R``) takes the rest to below the finite-difference
+    noise on steep canopy states (gradient against energy 1e-2 -> 2e-5 relative), so the
+    gradient the solvers use is the energy's.
     """
 
     def default_operator(self, k2: int) -> np.ndarray:
@@ -330,7 +344,8 @@ def _isometry(P: np.ndarray, idx: np.ndarray) -> np.ndarray:
     CX = X - X.mean(axis=1, keepdims=True)
     CU = U - U.mean(axis=1, keepdims=True)
     M = np.matmul(CX.transpose(0, 2, 1), CU)  # (g, 3, 2)
-    R = _polar32(M)  # (g, 3, 2), orthonormal columns
+    R = _polar32(M)  # (g, 3, 2), orthonormal columns: Procrustes
+    R = _polar32(np.matmul(np.matmul(CX.transpose(0, 2, 1), CX), R) + M)  # one majorisation step
     Uc = 0.5 * (CU + np.matmul(CX, R))
     out = np.zeros((len(X), 2 * k, 3))
     out[:, :k, :] = np.matmul(Uc, R.transpose(0, 2, 1))
@@ -379,18 +394,54 @@ def signed_fold_angle(xi: np.ndarray, xj: np.ndarray, xa: np.ndarray, xb: np.nda
     return np.arctan2(-_dot(rb, u2), -_dot(rb, u1))
 
 
-def _rotate(v: np.ndarray, axis: np.ndarray, ang: np.ndarray) -> np.ndarray:
-    """Rodrigues: rotate vectors ``v`` (g, 3) about unit ``axis`` (g, 3) by ``ang`` (g,)."""
-    c, s = np.cos(ang)[:, None], np.sin(ang)[:, None]
-    return v * c + _cross(axis, v) * s + axis * (_dot(axis, v)[:, None] * (1 - c))
+def fold_gradient(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Bend angle (:func:`signed_fold_angle`) of folds ``X`` (g, 4, 3) = ``(i, j, a, b)`` and
+    its gradient with respect to the four points, ``(theta (g,), grad (g, 4, 3))`` (1/m).
+
+    The wings: ``d theta / d x_a = -(e x h_a) / |h_a|^2``, ``d theta / d x_b = (e x h_b) /
+    |h_b|^2`` (``e`` the unit hinge, ``h`` a wing's offset from the hinge line); the hinge
+    ends take the wings' gradients weighted by where the wings project onto the hinge
+    (``s = (x - x_i) . e / L``): ``d/dx_i = -(1 - s_a) g_a - (1 - s_b) g_b``, ``d/dx_j = -s_a
+    g_a - s_b g_b`` (the dihedral-angle gradient of discrete shells, e.g. Grinspun et al.
+    2003, "Discrete shells", SCA; Tamstorf & Grinspun 2013).  It sums to zero over the four
+    points (a translation does not bend)."""
+    xi, xj, xa, xb = X[:, 0], X[:, 1], X[:, 2], X[:, 3]
+    e = xj - xi
+    L2 = np.maximum(np.sum(e * e, axis=1), 1e-300)
+    eu = e / np.sqrt(L2)[:, None]
+    ra, rb = xa - xi, xb - xi
+    sa = np.sum(ra * e, axis=1) / L2
+    sb = np.sum(rb * e, axis=1) / L2
+    ha = ra - sa[:, None] * e
+    hb = rb - sb[:, None] * e
+    ha2 = np.maximum(np.sum(ha * ha, axis=1), 1e-300)
+    hb2 = np.maximum(np.sum(hb * hb, axis=1), 1e-300)
+    u1 = ha / np.sqrt(ha2)[:, None]
+    u2 = _cross(eu, u1)
+    th = np.arctan2(-_dot(hb, u2), -_dot(hb, u1))
+    ga = -_cross(eu, ha) / ha2[:, None]
+    gb = _cross(eu, hb) / hb2[:, None]
+    gi = -(1.0 - sa)[:, None] * ga - (1.0 - sb)[:, None] * gb
+    gj = -sa[:, None] * ga - sb[:, None] * gb
+    return th, np.stack([gi, gj, ga, gb], axis=1)
 
 
 @dataclass
 class FoldAngle(GoalGroup):
     """Four points ``(i, j, a, b)`` (hinge, wing of A, wing of B) reach bend angle ``angle`` (rad).
 
-    The projection rotates the wings about the hinge line in opposite senses by half the
-    angle error each.
+    The energy is ``w delta^2 / |grad theta|^2`` (``delta = angle - theta``): the squared
+    distance of the four points to the set of the target angle, to first order (the
+    Sampson distance); a fold whose wing has slid onto the hinge line, where the angle is
+    ill-defined, carries almost none.  Its "projection" is the point that makes
+    ``w (A x - p)`` exactly half the energy's gradient — the Gauss-Newton step onto the
+    set, ``A x + delta grad theta / |grad theta|^2``, plus the term from ``|grad theta|``
+    changing (a Hessian-vector product by a central difference of the gradient) — and
+    :meth:`project_energy` reports the energy as the goal's own.  (The earlier projection,
+    both wings rotated about the hinge by half the error each, was no closest point — the
+    optimum splits the rotation by the wings' heights and moves the hinge too — and its
+    gradient could point uphill: the line searches of steep canopy genomes failed on it,
+    BENCHMARKS.md "Steep-web genomes".)
     """
 
     angle: np.ndarray = None  # type: ignore[assignment]
@@ -407,27 +458,39 @@ class FoldAngle(GoalGroup):
         return self.angle
 
     def project(self, P: np.ndarray) -> np.ndarray:
+        return self.project_energy(P)[0]
+
+    def project_energy(self, P: np.ndarray) -> tuple[np.ndarray, float]:
         K = jit()
         if K is not None:
             ineq = isinstance(self, MountainValley)
-            return K.fold(_c(P), self.idx, self.angle, self.sign if ineq else self.angle, ineq)
+            out, off = K.fold(_c(P), self.idx, self.angle, self.sign if ineq else self.angle, ineq)
+            return out, float(np.dot(self.weight, off))
         X = P[self.idx]
-        xi, xj, xa, xb = X[:, 0], X[:, 1], X[:, 2], X[:, 3]
-        theta = signed_fold_angle(xi, xj, xa, xb)
+        theta, gr = fold_gradient(X)
         delta = self.target_angle(theta) - theta
-        e = _unit(xj - xi)
-        T = X.copy()
-        T[:, 2] = xi + _rotate(xa - xi, e, -0.5 * delta)
-        T[:, 3] = xi + _rotate(xb - xi, e, 0.5 * delta)
-        return T - T.mean(axis=1, keepdims=True)
+        N = np.maximum(np.sum(gr * gr, axis=(1, 2)), 1e-300)
+        # grad N = 2 H grad theta, H the Hessian of theta: a central difference along grad theta
+        L = np.linalg.norm(X[:, 1] - X[:, 0], axis=1)
+        t = (FOLD_FD * L / np.sqrt(N))[:, None, None]
+        Hg = (fold_gradient(X + t * gr)[1] - fold_gradient(X - t * gr)[1]) / (2.0 * t)
+        v = -(delta / N)[:, None, None] * gr - (delta * delta / (N * N))[:, None, None] * Hg  # grad E / 2w
+        out = X - X.mean(axis=1, keepdims=True) - v
+        off = delta * delta / N - np.sum(v * v, axis=(1, 2))
+        return out, float(np.dot(self.weight, off))
+
+
+#: the fold goals' difference step along ``grad theta``, relative to the hinge length
+FOLD_FD = 1e-6
 
 
 @dataclass
 class MountainValley(FoldAngle):
     """Fold ``(i, j, a, b)`` bends the assigned way: ``sign`` +1 mountain, -1 valley.
 
-    An inequality: a fold bent the wrong way is projected back to flat, one bent the right
-    way is left alone.  (``angle`` is ignored; give ``sign``.)
+    An inequality: a fold bent the wrong way is pulled toward flat (the energy of
+    :class:`FoldAngle` with target 0), one bent the right way is left alone.  (``angle``
+    is ignored; give ``sign``.)  The energy is continuously differentiable at flat.
     """
 
     sign: np.ndarray = None  # type: ignore[assignment]

@@ -9,7 +9,8 @@ class                  k     what it asks
 :class:`Usage`         1     a pattern point stays where the layout placed it on the
                              stock (maximal object usage, least offcut)
 :class:`FlapInside`    2     the joint-overlap flap on a pattern edge stays inside the
-                             stock outline (the joint-overlap offset)
+                             stock outline (the joint-overlap offset; its energy is its
+                             own, see the class)
 :class:`EdgeMatch`     4     two neighbours' pattern edges have equal length
 :class:`LineRatio`     3     a fold end sits on its outline edge at a set length ratio
 =====================  ====  =========================================================
@@ -143,8 +144,13 @@ class FlapInside(GoalGroup):
 
     The flap is the chamfered trapezoid ``a, b, b + d s n - c t, a + d s n + c t`` (``t`` the
     unit edge direction, ``n`` its left normal, ``s`` = +1/-1 the flap's side, ``d`` the
-    overlap width, ``c = min(d, 0.45 |ab|)`` the chamfer): the joint-overlap offset.  When a
-    flap corner leaves the region, the edge end next to it is shifted by the same amount.
+    overlap width, ``c = min(d, 0.45 |ab|)`` the chamfer): the joint-overlap offset.  The
+    energy is ``w`` times the squared distance of each outer corner ``f(a, b)`` outside the
+    region to the region; the corners turn with the edge, so the "projection" is
+    ``x - J^T r`` (``r = f - closest(f)``, ``J = df / d(a, b)``) and :meth:`project_energy`
+    reports the energy as the goal's own: the gradient the solvers use is the energy's.
+    (Shifting only the edge end next to the corner by ``-r``, the earlier projection, was
+    no closest point: it left out how the corners turn and slide with the edge.)
     """
 
     regions: Regions = None  # type: ignore[assignment]
@@ -171,19 +177,54 @@ class FlapInside(GoalGroup):
         return a + d * n + c * t, b + d * n - c * t
 
     def project(self, P: np.ndarray) -> np.ndarray:
+        return self.project_energy(P)[0]
+
+    def project_energy(self, P: np.ndarray) -> tuple[np.ndarray, float]:
         K = jit()
         if K is not None:
-            return K.flap(_c(P), self.idx, np.asarray(self.region, dtype=np.int64), self.width, self.side, self.regions.a, self.regions.b)
+            out, off = K.flap(_c(P), self.idx, np.asarray(self.region, dtype=np.int64), self.width, self.side,
+                              self.regions.a, self.regions.b)
+            return out, float(np.dot(self.weight, off))
         a, b = P[self.idx[:, 0], :2], P[self.idx[:, 1], :2]
         out = np.zeros((self.size, 2, 3))
-        for col, f in enumerate(self.corners(a, b)):
-            inside = self.regions.contains(f, self.region)
-            out[:, col, :2] = a if col == 0 else b
-            if not inside.all():
-                o = ~inside
+        out[:, 0, :2], out[:, 1, :2] = a, b
+        r2 = np.zeros(self.size)
+        fa, fb = self.corners(a, b)
+        r = []
+        for f in (fa, fb):
+            rr = np.zeros_like(f)
+            o = ~self.regions.contains(f, self.region)
+            if o.any():
                 c, _ = self.regions.closest_boundary(f[o], self.region[o])
-                out[o, col, :2] += c - f[o]
-        return out
+                rr[o] = f[o] - c
+            r.append(rr)
+            r2 += np.sum(rr * rr, axis=1)
+        if not r2.any():
+            return out, 0.0
+        # corner Jacobians: t = (b - a) / L, n = s R t; d t / d b = (I - t t^T) / L
+        t = b - a
+        L = np.maximum(np.linalg.norm(t, axis=1), 1e-300)
+        t = t / L[:, None]
+        Pt = np.eye(2) - t[:, :, None] * t[:, None, :]
+        Rm = np.array([[0.0, -1.0], [1.0, 0.0]])
+        d = self.width
+        c = np.minimum(d, 0.45 * L)
+        cp = np.where(0.45 * L < d, 0.45, 0.0)  # d c / d L
+        sR = self.side[:, None, None] * Rm
+        I2 = np.eye(2)
+        tt = t[:, :, None] * t[:, None, :]
+        Qp = np.matmul(d[:, None, None] * sR + c[:, None, None] * I2, Pt) / L[:, None, None]  # d(dn + ct)/db
+        Qm = np.matmul(d[:, None, None] * sR - c[:, None, None] * I2, Pt) / L[:, None, None]  # d(dn - ct)/db
+        J0b = Qp + cp[:, None, None] * tt
+        J0a = I2 - J0b
+        J1b = I2 + Qm - cp[:, None, None] * tt
+        J1a = -(Qm - cp[:, None, None] * tt)
+        ga = np.einsum("gki,gk->gi", J0a, r[0]) + np.einsum("gki,gk->gi", J1a, r[1])
+        gb = np.einsum("gki,gk->gi", J0b, r[0]) + np.einsum("gki,gk->gi", J1b, r[1])
+        out[:, 0, :2] -= ga
+        out[:, 1, :2] -= gb
+        off = r2 - np.sum(ga * ga, axis=1) - np.sum(gb * gb, axis=1)
+        return out, float(np.dot(self.weight, off))
 
 
 @dataclass

@@ -226,6 +226,29 @@ def straightness(P, idx):
 
 
 @njit(cache=True)
+def _polar(M, R):
+    """Orthonormal polar factor of the 3×2 ``M`` into ``R`` (closed form, as
+    :func:`~.goals._polar32`); False where ``M`` is near rank-deficient (``R`` untouched)."""
+    s00 = M[0, 0] * M[0, 0] + M[1, 0] * M[1, 0] + M[2, 0] * M[2, 0]
+    s11 = M[0, 1] * M[0, 1] + M[1, 1] * M[1, 1] + M[2, 1] * M[2, 1]
+    s01 = M[0, 0] * M[0, 1] + M[1, 0] * M[1, 1] + M[2, 0] * M[2, 1]
+    det = s00 * s11 - s01 * s01
+    tr = s00 + s11
+    if not det > 1e-12 * max(tr, 1e-300) ** 2:
+        return False
+    sd = np.sqrt(det)
+    t = np.sqrt(tr + 2.0 * sd)
+    q00, q11, q01 = (s00 + sd) / t, (s11 + sd) / t, s01 / t
+    qd = q00 * q11 - q01 * q01
+    i00, i11, i01 = q11 / qd, q00 / qd, -q01 / qd
+    for a in range(3):
+        m0, m1 = M[a, 0], M[a, 1]
+        R[a, 0] = m0 * i00 + m1 * i01
+        R[a, 1] = m0 * i01 + m1 * i11
+    return True
+
+
+@njit(cache=True)
 def isometry(P, idx):
     """Isometry (see :class:`~.goals.Isometry`): ``(out (g, 2k, 3), bad (g,) bool)``; members
     marked ``bad`` (near rank-deficient cross-covariance) are left for the SVD path."""
@@ -235,6 +258,7 @@ def isometry(P, idx):
     bad = np.zeros(g, dtype=np.bool_)
     CX = np.empty((k, 3))
     CU = np.empty((k, 2))
+    S = np.empty((3, 3))
     for m in range(g):
         _centred(P, idx[m, :k], k, CX)
         u0 = 0.0
@@ -252,23 +276,23 @@ def isometry(P, idx):
             for a in range(3):
                 M[a, 0] += CX[i, a] * CU[i, 0]
                 M[a, 1] += CX[i, a] * CU[i, 1]
-        s00 = M[0, 0] * M[0, 0] + M[1, 0] * M[1, 0] + M[2, 0] * M[2, 0]
-        s11 = M[0, 1] * M[0, 1] + M[1, 1] * M[1, 1] + M[2, 1] * M[2, 1]
-        s01 = M[0, 0] * M[0, 1] + M[1, 0] * M[1, 1] + M[2, 0] * M[2, 1]
-        det = s00 * s11 - s01 * s01
-        tr = s00 + s11
-        if not det > 1e-12 * max(tr, 1e-300) ** 2:
+        R = np.empty((3, 2))
+        if not _polar(M, R):
             bad[m] = True
             continue
-        sd = np.sqrt(det)
-        t = np.sqrt(tr + 2.0 * sd)
-        q00, q11, q01 = (s00 + sd) / t, (s11 + sd) / t, s01 / t
-        qd = q00 * q11 - q01 * q01
-        i00, i11, i01 = q11 / qd, q00 / qd, -q01 / qd
-        R = np.empty((3, 2))
+        # one majorisation step R <- polar(S R + M), S = CX^T CX (see Isometry)
+        N = np.empty((3, 2))
         for a in range(3):
-            R[a, 0] = M[a, 0] * i00 + M[a, 1] * i01
-            R[a, 1] = M[a, 0] * i01 + M[a, 1] * i11
+            for b in range(3):
+                S[a, b] = 0.0
+                for i in range(k):
+                    S[a, b] += CX[i, a] * CX[i, b]
+        for a in range(3):
+            for c in range(2):
+                N[a, c] = M[a, c] + S[a, 0] * R[0, c] + S[a, 1] * R[1, c] + S[a, 2] * R[2, c]
+        if not _polar(N, R):
+            bad[m] = True
+            continue
         for i in range(k):
             c0 = 0.5 * (CU[i, 0] + CX[i, 0] * R[0, 0] + CX[i, 1] * R[1, 0] + CX[i, 2] * R[2, 0])
             c1 = 0.5 * (CU[i, 1] + CX[i, 0] * R[0, 1] + CX[i, 1] * R[1, 1] + CX[i, 2] * R[2, 1])
@@ -280,56 +304,93 @@ def isometry(P, idx):
 
 
 @njit(cache=True)
-def _rot_into(T, row, xi, vx, vy, vz, ex, ey, ez, ang):
-    """``T[row] = xi + R(e, ang) v`` (Rodrigues), scalars only."""
-    c = np.cos(ang)
-    s = np.sin(ang)
-    ev = (ex * vx + ey * vy + ez * vz) * (1.0 - c)
-    T[row, 0] = xi[0] + vx * c + (ey * vz - ez * vy) * s + ex * ev
-    T[row, 1] = xi[1] + vy * c + (ez * vx - ex * vz) * s + ey * ev
-    T[row, 2] = xi[2] + vz * c + (ex * vy - ey * vx) * s + ez * ev
+def _fold_grad(P, row, dX, t, G):
+    """Bend angle of the fold ``P[row] + t dX`` (4 points) and its gradient into ``G`` (4, 3),
+    as :func:`~.goals.fold_gradient`; returns ``(theta, hinge length)``."""
+    xi0, xi1, xi2 = P[row[0], 0] + t * dX[0, 0], P[row[0], 1] + t * dX[0, 1], P[row[0], 2] + t * dX[0, 2]
+    ex = P[row[1], 0] + t * dX[1, 0] - xi0
+    ey = P[row[1], 1] + t * dX[1, 1] - xi1
+    ez = P[row[1], 2] + t * dX[1, 2] - xi2
+    ax = P[row[2], 0] + t * dX[2, 0] - xi0
+    ay = P[row[2], 1] + t * dX[2, 1] - xi1
+    az = P[row[2], 2] + t * dX[2, 2] - xi2
+    bx = P[row[3], 0] + t * dX[3, 0] - xi0
+    by = P[row[3], 1] + t * dX[3, 1] - xi1
+    bz = P[row[3], 2] + t * dX[3, 2] - xi2
+    L2 = max(ex * ex + ey * ey + ez * ez, 1e-300)
+    ln = np.sqrt(L2)
+    ux, uy, uz = ex / ln, ey / ln, ez / ln
+    sa = (ax * ex + ay * ey + az * ez) / L2
+    sb = (bx * ex + by * ey + bz * ez) / L2
+    hax, hay, haz = ax - sa * ex, ay - sa * ey, az - sa * ez
+    hbx, hby, hbz = bx - sb * ex, by - sb * ey, bz - sb * ez
+    ha2 = max(hax * hax + hay * hay + haz * haz, 1e-300)
+    hb2 = max(hbx * hbx + hby * hby + hbz * hbz, 1e-300)
+    ha = np.sqrt(ha2)
+    u1x, u1y, u1z = hax / ha, hay / ha, haz / ha
+    u2x, u2y, u2z = uy * u1z - uz * u1y, uz * u1x - ux * u1z, ux * u1y - uy * u1x
+    theta = np.arctan2(-(hbx * u2x + hby * u2y + hbz * u2z), -(hbx * u1x + hby * u1y + hbz * u1z))
+    # wing gradients -(u x h_a) / |h_a|^2 and (u x h_b) / |h_b|^2, the hinge's from them
+    G[2, 0] = -(uy * haz - uz * hay) / ha2
+    G[2, 1] = -(uz * hax - ux * haz) / ha2
+    G[2, 2] = -(ux * hay - uy * hax) / ha2
+    G[3, 0] = (uy * hbz - uz * hby) / hb2
+    G[3, 1] = (uz * hbx - ux * hbz) / hb2
+    G[3, 2] = (ux * hby - uy * hbx) / hb2
+    for c in range(3):
+        G[0, c] = -(1.0 - sa) * G[2, c] - (1.0 - sb) * G[3, c]
+        G[1, c] = -sa * G[2, c] - sb * G[3, c]
+    return theta, ln
 
 
 @njit(cache=True)
 def fold(P, idx, angle, sign, inequality):
     """Fold angle (``inequality`` False: reach ``angle``) or mountain/valley (True: a fold bent
-    against ``sign`` goes to flat); see :class:`~.goals.FoldAngle`.  (g, 4, 3)."""
+    against ``sign`` goes toward flat); see :class:`~.goals.FoldAngle`: ``(out (g, 4, 3),
+    energy offset per member (g,))`` with the energy ``delta^2 / |grad theta|^2``."""
     g = idx.shape[0]
     out = np.empty((g, 4, 3))
-    T = np.empty((4, 3))
+    off = np.zeros(g)
+    G = np.empty((4, 3))
+    Gp = np.empty((4, 3))
+    Gm = np.empty((4, 3))
+    Z = np.zeros((4, 3))
     for m in range(g):
-        xi = P[idx[m, 0]]
-        xj = P[idx[m, 1]]
-        xa = P[idx[m, 2]]
-        xb = P[idx[m, 3]]
-        ex, ey, ez = xj[0] - xi[0], xj[1] - xi[1], xj[2] - xi[2]
-        ln = max(np.sqrt(ex * ex + ey * ey + ez * ez), 1e-300)
-        ex, ey, ez = ex / ln, ey / ln, ez / ln
-        ax, ay, az = xa[0] - xi[0], xa[1] - xi[1], xa[2] - xi[2]
-        bx, by, bz = xb[0] - xi[0], xb[1] - xi[1], xb[2] - xi[2]
-        t = ax * ex + ay * ey + az * ez
-        rax, ray, raz = ax - t * ex, ay - t * ey, az - t * ez
-        t = bx * ex + by * ey + bz * ez
-        rbx, rby, rbz = bx - t * ex, by - t * ey, bz - t * ez
-        ln = max(np.sqrt(rax * rax + ray * ray + raz * raz), 1e-300)
-        u1x, u1y, u1z = rax / ln, ray / ln, raz / ln
-        u2x, u2y, u2z = ey * u1z - ez * u1y, ez * u1x - ex * u1z, ex * u1y - ey * u1x
-        theta = np.arctan2(-(rbx * u2x + rby * u2y + rbz * u2z), -(rbx * u1x + rby * u1y + rbz * u1z))
+        row = idx[m]
+        theta, ln = _fold_grad(P, row, Z, 0.0, G)
         if inequality:
             tgt = 0.0 if theta * sign[m] < 0.0 else theta
         else:
             tgt = angle[m]
         delta = tgt - theta
         for a in range(3):
-            T[0, a] = xi[a]
-            T[1, a] = xj[a]
-        _rot_into(T, 2, xi, ax, ay, az, ex, ey, ez, -0.5 * delta)
-        _rot_into(T, 3, xi, bx, by, bz, ex, ey, ez, 0.5 * delta)
-        for a in range(3):
-            mu = 0.25 * (T[0, a] + T[1, a] + T[2, a] + T[3, a])
+            mu = 0.25 * (P[row[0], a] + P[row[1], a] + P[row[2], a] + P[row[3], a])
             for i in range(4):
-                out[m, i, a] = T[i, a] - mu
-    return out
+                out[m, i, a] = P[row[i], a] - mu
+        if delta == 0.0:
+            continue
+        N = 0.0
+        for i in range(4):
+            for a in range(3):
+                N += G[i, a] * G[i, a]
+        N = max(N, 1e-300)
+        t = FOLD_FD * ln / np.sqrt(N)
+        _fold_grad(P, row, G, t, Gp)
+        _fold_grad(P, row, G, -t, Gm)
+        c1 = delta / N
+        c2 = delta * delta / (N * N) / (2.0 * t)
+        vv = 0.0
+        for i in range(4):
+            for a in range(3):
+                v = -c1 * G[i, a] - c2 * (Gp[i, a] - Gm[i, a])
+                out[m, i, a] -= v
+                vv += v * v
+        off[m] = delta * delta / N - vv
+    return out, off
+
+
+#: :data:`.goals.FOLD_FD` (the fold goals' difference step, relative to the hinge length)
+FOLD_FD = 1e-6
 
 
 @njit(cache=True)
@@ -396,32 +457,61 @@ def inside(P, idx, region, ea, eb):
 
 @njit(cache=True)
 def flap(P, idx, region, width, side, ea, eb):
-    """Flap inside (see :class:`~.goals2d.FlapInside`): (g, 2, 3), z = 0."""
+    """Flap inside (see :class:`~.goals2d.FlapInside`): ``(out (g, 2, 3), energy offset per
+    member (g,))``, z = 0: the edge ends moved by ``-J^T r`` of the corners outside."""
     g = idx.shape[0]
     out = np.zeros((g, 2, 3))
+    off = np.zeros(g)
     for m in range(g):
         ax, ay = P[idx[m, 0], 0], P[idx[m, 0], 1]
         bx, by = P[idx[m, 1], 0], P[idx[m, 1], 1]
+        out[m, 0, 0], out[m, 0, 1] = ax, ay
+        out[m, 1, 0], out[m, 1, 1] = bx, by
         tx, ty = bx - ax, by - ay
         L = max(np.sqrt(tx * tx + ty * ty), 1e-300)
         tx /= L
         ty /= L
-        nx, ny = -ty * side[m], tx * side[m]
-        c = min(width[m], 0.45 * L)
+        s = side[m]
+        nx, ny = -ty * s, tx * s
         d = width[m]
-        for col in range(2):
-            if col == 0:
-                ex, ey = ax, ay
-                fx, fy = ax + d * nx + c * tx, ay + d * ny + c * ty
-            else:
-                ex, ey = bx, by
-                fx, fy = bx + d * nx - c * tx, by + d * ny - c * ty
-            out[m, col, 0], out[m, col, 1] = ex, ey
-            if not _contains(fx, fy, ea, eb, region[m]):
-                cx, cy = _closest(fx, fy, ea, eb, region[m])
-                out[m, col, 0] += cx - fx
-                out[m, col, 1] += cy - fy
-    return out
+        c = min(d, 0.45 * L)
+        cp = 0.45 if 0.45 * L < d else 0.0
+        r0x = r0y = r1x = r1y = 0.0
+        f0x, f0y = ax + d * nx + c * tx, ay + d * ny + c * ty
+        if not _contains(f0x, f0y, ea, eb, region[m]):
+            cx, cy = _closest(f0x, f0y, ea, eb, region[m])
+            r0x, r0y = f0x - cx, f0y - cy
+        f1x, f1y = bx + d * nx - c * tx, by + d * ny - c * ty
+        if not _contains(f1x, f1y, ea, eb, region[m]):
+            cx, cy = _closest(f1x, f1y, ea, eb, region[m])
+            r1x, r1y = f1x - cx, f1y - cy
+        r2 = r0x * r0x + r0y * r0y + r1x * r1x + r1y * r1y
+        if r2 == 0.0:
+            continue
+        # Pt = I - t t^T; sR = s [[0, -1], [1, 0]]; Q± = (d sR ± c I) Pt / L; tt = t t^T
+        p00, p01, p11 = 1.0 - tx * tx, -tx * ty, 1.0 - ty * ty
+        # d sR Pt: sR = [[0, -s], [s, 0]]
+        m00, m01 = -s * p01, -s * p11
+        m10, m11 = s * p00, s * p01
+        qp00, qp01 = (d * m00 + c * p00) / L, (d * m01 + c * p01) / L
+        qp10, qp11 = (d * m10 + c * p01) / L, (d * m11 + c * p11) / L
+        qm00, qm01 = (d * m00 - c * p00) / L, (d * m01 - c * p01) / L
+        qm10, qm11 = (d * m10 - c * p01) / L, (d * m11 - c * p11) / L
+        t00, t01, t11 = tx * tx, tx * ty, ty * ty
+        # J0b = Qp + cp tt, J0a = I - J0b, J1b = I + Qm - cp tt, J1a = -(Qm - cp tt)
+        j0b00, j0b01, j0b10, j0b11 = qp00 + cp * t00, qp01 + cp * t01, qp10 + cp * t01, qp11 + cp * t11
+        k00, k01, k10, k11 = qm00 - cp * t00, qm01 - cp * t01, qm10 - cp * t01, qm11 - cp * t11
+        # g = J^T r: (J^T r)_i = sum_k J[k, i] r_k
+        gax = (1.0 - j0b00) * r0x - j0b10 * r0y - k00 * r1x - k10 * r1y
+        gay = -j0b01 * r0x + (1.0 - j0b11) * r0y - k01 * r1x - k11 * r1y
+        gbx = j0b00 * r0x + j0b10 * r0y + (1.0 + k00) * r1x + k10 * r1y
+        gby = j0b01 * r0x + j0b11 * r0y + k01 * r1x + (1.0 + k11) * r1y
+        out[m, 0, 0] -= gax
+        out[m, 0, 1] -= gay
+        out[m, 1, 0] -= gbx
+        out[m, 1, 1] -= gby
+        off[m] = r2 - gax * gax - gay * gay - gbx * gbx - gby * gby
+    return out, off
 
 
 @njit(cache=True)
@@ -477,8 +567,24 @@ def surface_gn(x, uv, tab, steps, tol):
             det = a * c - b * b
             if abs(det) <= 1e-300:
                 det = 1e-300
-            nu = min(max(u + (c * gu - b * gv) / det, 0.0), 1.0)
-            nv = min(max(v + (a * gv - b * gu) / det, 0.0), 1.0)
+            du = (c * gu - b * gv) / det
+            dv = (a * gv - b * gu) / det
+            # a parameter on its bound that the step pushes out stays there, and the other
+            # takes the 1D Newton step along that edge (projected Newton: the answer is the
+            # closest point of the edge curve, not the coupled step's clamp)
+            hold_u = (u <= 0.0 and du < 0.0) or (u >= 1.0 and du > 0.0)
+            hold_v = (v <= 0.0 and dv < 0.0) or (v >= 1.0 and dv > 0.0)
+            if hold_u and hold_v:
+                du = 0.0
+                dv = 0.0
+            elif hold_u:
+                du = 0.0
+                dv = gv / c if c > 1e-300 else 0.0
+            elif hold_v:
+                dv = 0.0
+                du = gu / a if a > 1e-300 else 0.0
+            nu = min(max(u + du, 0.0), 1.0)
+            nv = min(max(v + dv, 0.0), 1.0)
             moved = max(abs(nu - u), abs(nv - v))
             u, v = nu, nv
             if moved <= tol:

@@ -137,14 +137,12 @@ class ProjectiveSolver:
     METHODS = ("lbfgs", "anderson", "plain")
     #: the hard goals (sheet does not stretch, stays flat, inside its stock, on its support)
     HARD = ("isometry", "planarity", "edge_match", "slide", "inside", "flap_inside")
-    #: a backtracking search that halves below this step gives up: the step is taken and,
-    #: with ``ls_reset``, the L-BFGS memory is dropped (the next step is the plain metric's).
-    #: The fast mode (``form_find(stop="residual")``) uses 1/16 with the reset: where the
-    #: search fails the gradient disagrees with the energy (an inequality goal switching),
-    #: and halving on to 1e-4 (15 evaluations a step) bought nothing there — on 26 steep
-    #: canopy genomes the fast mode's mean 0.37 -> 0.20 s, one more converged (BENCHMARKS.md,
-    #: "Steep-web genomes"); the settled mode keeps 1e-4 (with 1/16 a split canopy settled
-    #: unconverged).
+    #: a backtracking search that halves below this step gives up on the quasi-Newton
+    #: direction: the memory is dropped and the search starts again along the plain
+    #: metric's step ``-H0^-1 g`` (a descent direction whenever the gradient is the energy's,
+    #: which every goal now guarantees, see :mod:`.goals`); if that fails too, its last step
+    #: is taken and, with ``ls_reset``, the memory dropped.  The fast mode
+    #: (``form_find(stop="residual")``) uses 1/16 with the reset, the settled mode 1e-4.
     ls_min_step = 1e-4
     ls_reset = False
 
@@ -163,6 +161,7 @@ class ProjectiveSolver:
         self.eps_rel = float(eps)
         self.h0_scale = float(h0_scale) if method == "lbfgs" else 1.0
         self.factorisations = 0
+        self.restarts = 0  # line searches restarted along the plain step
         self._factorise()
 
     def _factorise(self) -> None:
@@ -292,6 +291,14 @@ class ProjectiveSolver:
                 if En <= E + 1e-4 * 2.0 * step * gd:
                     break
                 if step < self.ls_min_step:
+                    if order:  # the curvature pairs misled it: search along the plain step
+                        order.clear()
+                        d = -self._apply_Kinv(g).ravel()
+                        gd = float(np.dot(g.ravel(), d))
+                        d3 = d.reshape(-1, 3)
+                        step = 1.0
+                        self.restarts += 1
+                        continue
                     if self.ls_reset:
                         order.clear()
                     break

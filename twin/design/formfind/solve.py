@@ -7,7 +7,9 @@ Converged means the residual thresholds then hold (max face non-planarity ≤
 settled solve leaves a piece outside its outline, the ``inside`` goals of that piece are
 made ten times stronger; if a face is not planar enough, isometry and planarity three times
 stronger; and the solve goes on (the projective solver then refactorises its matrix: the
-only time it does).
+only time it does), at most ``max_escalations`` times (5: vault3's settled solve needs 4,
+each of the later ones a few pieces and 7-35 iterations).  The fast mode also escalates on a
+stall (:class:`StallWatch`) instead of waiting for the run to settle.
 """
 
 from __future__ import annotations
@@ -21,15 +23,15 @@ import numpy as np
 from twin.design.formfind.dynamic_relaxation import DynamicRelaxationSolver
 from twin.design.formfind.model import Built, FormModel, build
 from twin.design.formfind.projective import ProjectiveSolver, SolveResult, StopRule
-from twin.design.formfind.residuals import (concave_pieces, exact_violations, face_groups, fast_check, planarity,
-                                            residuals)
+from twin.design.formfind.residuals import (FLAP_CHAMFER, concave_pieces, exact_violations, face_groups, fast_check,
+                                            planarity, residuals)
 from twin.design.formfind.system import GoalSystem
 from twin.errors import FormFindingError
 
 if TYPE_CHECKING:
     from twin.records.formfind import FormFound
 
-__all__ = ["FormResult", "form_find", "to_record", "SOLVERS", "STOPS"]
+__all__ = ["FormResult", "form_find", "to_record", "StallWatch", "outside_distance", "SOLVERS", "STOPS"]
 
 SOLVERS = ("projective", "dr")
 STOPS = ("settled", "residual")
@@ -44,7 +46,8 @@ class FormResult:
         result: the last solver run; ``iterations``/``seconds``: over all runs.
         residuals: :func:`.residuals.residuals` of ``P``.
         converged: the stop test held at the end.
-        escalations: times the stock-limit goals were strengthened.
+        escalations: times the stock-limit goals were strengthened; ``stalls``: of them,
+            those the fast mode's stall test called early (:class:`StallWatch`).
     """
 
     built: Built
@@ -56,6 +59,7 @@ class FormResult:
     iterations: int
     seconds: float
     escalations: int = 0
+    stalls: int = 0
 
     @property
     def vertices(self) -> np.ndarray:
@@ -66,12 +70,15 @@ class FormResult:
 #: the fast mode's line search: (smallest step, drop the L-BFGS memory when it is reached);
 #: see :attr:`ProjectiveSolver.ls_min_step`
 FAST_LINE_SEARCH = (1.0 / 16.0, True)
+#: the fast mode's stall test (window in checks, shrink ratio), see :class:`StallWatch`
+FAST_STALL = (8, 0.8)
 
 
 def form_find(model: FormModel, solver: str = "projective", planarity_tol: float = 0.5e-3,
               move_tol: float = 1e-5, energy_rtol: float = 1e-4, max_iter: int | None = None, max_seconds: float | None = None,
-              method: str = "lbfgs", memory: int = 8, max_escalations: int = 3,
-              exact_residuals: bool = True, stop: str = "settled", check_every: int = 5) -> FormResult:
+              method: str = "lbfgs", memory: int = 8, max_escalations: int = 5,
+              exact_residuals: bool = True, stop: str = "settled", check_every: int = 5,
+              stall: tuple[int, float] | None = FAST_STALL) -> FormResult:
     """Form-find ``model`` with ``solver`` (``"projective"`` or ``"dr"``).
 
     Args:
@@ -88,6 +95,9 @@ def form_find(model: FormModel, solver: str = "projective", planarity_tol: float
             stop as soon as they hold: the fast mode for the generative loop; the same
             thresholds, so ``converged`` means the same, only the unspent energy drift
             — target distance, fairness — differs).
+        stall: the fast mode's stall test ``(checks, ratio)`` (:class:`StallWatch`; ``None``
+            turns it off): a flat shell with the same pieces just outside, not getting in,
+            ends the run early and escalates them then, instead of once the run settles.
     """
     if solver not in SOLVERS:
         raise FormFindingError(f"solver {solver!r} is not one of {', '.join(SOLVERS)}")
@@ -101,11 +111,25 @@ def form_find(model: FormModel, solver: str = "projective", planarity_tol: float
 
     concave = concave_pieces(built)
 
+    watch: StallWatch | None = None  # the fast mode's, per run
+
     def ok(P: np.ndarray) -> bool:
         # cheap tests first; the exact polygon test (what the residuals report) gates the end:
         # the vertex test is exact for convex outlines, so only concave ones need it here
-        return bool(planarity(P, faces, fgroups).max(initial=0.0) <= planarity_tol and fast_check(built, P).all()
-                    and not exact_violations(built, P, concave))
+        if not planarity(P, faces, fgroups).max(initial=0.0) <= planarity_tol:
+            if watch is not None:
+                watch.update(None)
+            return False
+        out = np.flatnonzero(~fast_check(built, P)).tolist()
+        if not out:
+            if watch is not None:
+                watch.update(None)
+            return not exact_violations(built, P, concave)
+        # flat, some point outside: a stall (the same pieces, not getting in) ends the run
+        # early, and the escalation below strengthens their stock limit (the polygon test
+        # alone, an edge across a concave outline's notch, is no stall: the stronger
+        # vertex goals would not move that edge)
+        return watch is not None and watch.update(out, outside_distance(built, P, out))
 
     cap = max_iter or (3000 if solver == "projective" else 500000)
     eng = ProjectiveSolver(system, method=method, memory=memory) if solver == "projective" else DynamicRelaxationSolver(system)
@@ -114,20 +138,27 @@ def form_find(model: FormModel, solver: str = "projective", planarity_tol: float
     P = built.P0
     its = 0
     esc = 0
+    stalls = 0
     while True:
         left = None if max_seconds is None else max(0.0, max_seconds - (time.perf_counter() - t0))
         # settle first (or, stop="residual", as soon as they hold); the residual thresholds
         # are judged when the run ends
         early = stop == "residual"
+        watch = StallWatch(*stall) if early and stall and esc < max_escalations else None
         res = eng.solve(P, StopRule(move_tol=move_tol, check=ok if early else None, max_iter=max(1, cap - its),
                                     max_seconds=left, energy_rtol=energy_rtol, early=early,
                                     check_every=check_every, window=20 if solver == "projective" else 200))
         P = res.P
         its += res.iterations
+        stalls += int(watch is not None and watch.stalled)
         inside = fast_check(built, P)
+        vertices_in = bool(inside.all())
         inside[exact_violations(built, P, [k for k in concave if inside[k]])] = False
         flat = planarity(P, faces, fgroups).max(initial=0.0) <= planarity_tol
-        if (inside.all() and flat) or esc >= max_escalations or its >= cap or (left is not None and left <= 0):
+        # (flat with every vertex inside, only a concave outline's polygon test failing:
+        # stronger vertex goals would not move the edge across its notch, so no escalation)
+        if (inside.all() and flat) or (flat and vertices_in) or esc >= max_escalations or its >= cap or (
+                left is not None and left <= 0):
             break
         esc += 1
         _strengthen(built, system, set(np.flatnonzero(~inside).tolist()), sheet=not flat)
@@ -140,7 +171,72 @@ def form_find(model: FormModel, solver: str = "projective", planarity_tol: float
     conv = bool(res.converged and inside.all() and flat)
     return FormResult(built=built, P=P, result=res, residuals=residuals(built, P, exact_boundary=exact_residuals),
                       solver=solver, converged=conv, iterations=its, seconds=time.perf_counter() - t0,
-                      escalations=esc)
+                      escalations=esc, stalls=stalls)
+
+
+class StallWatch:
+    """The fast mode's stall test, fed at every residual check that finds the shell flat.
+
+    A steep canopy's shell is often flat long before its last pieces are inside: 1-3 pieces
+    sit 0.1-2 mm outside their outlines, held there by the sheet goals, for 200-300
+    iterations until the run settles; one escalation then gets them in at once
+    (BENCHMARKS.md, "Steep-web genomes").  Stalled: the last ``checks`` checks all found
+    the shell flat with one piece outside in every one of them, and the smallest
+    violation of the later half is at least ``ratio`` times the smallest of the earlier
+    half (not getting in).  Iteration-based (the checks come every ``check_every``
+    iterations), so deterministic.
+
+    Args:
+        checks: window length (checks); ``ratio``: the shrink that counts as progress.
+    """
+
+    def __init__(self, checks: int = 8, ratio: float = 0.8) -> None:
+        self.checks = max(2, int(checks))
+        self.ratio = float(ratio)
+        self.hist: list[tuple[set, float]] = []
+        self.stalled = False
+
+    def update(self, outside: list[int] | None, distance: float = 0.0) -> bool:
+        """One check: ``outside`` the pieces outside (``None``: the shell is not flat),
+        ``distance`` their largest violation (m).  Returns whether the run has stalled."""
+        if not outside:
+            self.hist.clear()
+            return False
+        self.hist.append((set(outside), float(distance)))
+        w = self.checks
+        if len(self.hist) < w:
+            return False
+        win = self.hist[-w:]
+        if not set.intersection(*(o for o, _ in win)):
+            return False
+        d = [x for _, x in win]
+        self.stalled = min(d[w // 2:]) >= self.ratio * min(d[: w // 2])
+        return self.stalled
+
+
+def outside_distance(built: Built, P: np.ndarray, pieces: list[int]) -> float:
+    """Largest distance (m) by which a pattern point or flap corner of ``pieces`` lies
+    outside its stock outline (the vertex test's points)."""
+    if getattr(built, "_fast_idx", None) is None:
+        fast_check(built, P)  # gathers the points and flap corners per piece once
+    pts, pc, ia, ib, w, sd, owner = built._fast_idx
+    sel = np.isin(pc, pieces)
+    q, r = [P[pts[sel], :2]], [pc[sel]]
+    fs = np.isin(owner, pieces)
+    if fs.any():
+        a, b = P[ia[fs], :2], P[ib[fs], :2]
+        t = b - a
+        L = np.maximum(np.linalg.norm(t, axis=1), 1e-300)
+        t = t / L[:, None]
+        n = np.stack([-t[:, 1], t[:, 0]], axis=1) * sd[fs, None]
+        c = np.minimum(FLAP_CHAMFER * w[fs], 0.45 * L)[:, None]
+        q += [a + w[fs, None] * n + c * t, b + w[fs, None] * n - c * t]
+        r += [owner[fs], owner[fs]]
+    q, r = np.concatenate(q), np.concatenate(r)
+    bad = ~built.check_regions.contains(q, r)
+    if not bad.any():
+        return 0.0
+    return float(built.check_regions.closest_boundary(q[bad], r[bad])[1].max())
 
 
 def _strengthen(built: Built, system: GoalSystem, pieces: set[int], sheet: bool = False) -> None:

@@ -79,6 +79,13 @@ class SurfaceProjector:
             det = np.where(np.abs(det) > 1e-300, det, 1e-300)
             du = (c * gu - b * gv) / det
             dv = (a * gv - b * gu) / det
+            # projected Newton at the edges, as the compiled kernel (kernels.surface_gn)
+            u0, v0 = uv[:, 0], uv[:, 1]
+            hold_u = ((u0 <= 0.0) & (du < 0.0)) | ((u0 >= 1.0) & (du > 0.0))
+            hold_v = ((v0 <= 0.0) & (dv < 0.0)) | ((v0 >= 1.0) & (dv > 0.0))
+            only_u, only_v = hold_u & ~hold_v, hold_v & ~hold_u
+            du, dv = (np.where(hold_u, 0.0, np.where(only_v, gu / np.where(a > 1e-300, a, np.inf), du)),
+                      np.where(hold_v, 0.0, np.where(only_u, gv / np.where(c > 1e-300, c, np.inf), dv)))
             new_u = np.clip(uv[:, 0] + du, 0.0, 1.0)
             new_v = np.clip(uv[:, 1] + dv, 0.0, 1.0)
             moved = max(float(np.abs(new_u - uv[:, 0]).max()), float(np.abs(new_v - uv[:, 1]).max()))

@@ -2,7 +2,11 @@
 
 For points ``P`` (shape ``(N, 3)``, m) and goal groups (:mod:`.goals`) the total energy is
 
-    E(P) = sum_m w_m || A_m S_m P - p_m(P) ||^2 .
+    E(P) = sum_m w_m || A_m S_m P - p_m(P) ||^2 + sum_groups offset(P) .
+
+The offsets are zero for goals whose ``p`` is a closest point of their constraint set; a
+goal with an energy of its own (the fold goals) reports how much that exceeds the first
+sum, so that ``2 (K P - G p)`` is exactly the energy's gradient for every goal.
 
 With the projections ``p`` held fixed it is quadratic: ``E = tr(P^T K P) - 2 tr(P^T b) + c``
 with the constant sparse ``K = sum w S^T A^T A S`` (``(N, N)``, the same for x, y and z)
@@ -110,22 +114,37 @@ class GoalSystem:
 
     # ------------------------------------------------------------------ evaluation
     def project(self, P: np.ndarray) -> np.ndarray:
-        """All projections stacked, shape ``(M, 3)``."""
+        """All projections stacked, shape ``(M, 3)``.
+
+        The groups' energy offsets (:meth:`GoalGroup.project_energy`) are kept with the
+        returned array: :meth:`energy` of that very array adds them."""
         if not self.groups:
             return np.zeros((0, 3))
-        return np.concatenate([g.project(P).reshape(-1, 3) for g in self.groups], axis=0)
+        parts, off = [], 0.0
+        for g in self.groups:
+            q, o = g.project_energy(P)
+            parts.append(q.reshape(-1, 3))
+            off += o
+        p = np.concatenate(parts, axis=0)
+        self._offset = (p, off)
+        return p
+
+    def _offset_of(self, p: np.ndarray) -> float:
+        last = getattr(self, "_offset", None)
+        return last[1] if last is not None and last[0] is p else 0.0
 
     def rhs(self, p: np.ndarray) -> np.ndarray:
         """``b = G p``, shape ``(N, 3)``."""
         return self.G @ p
 
     def energy(self, P: np.ndarray, p: np.ndarray, b: np.ndarray | None = None) -> float:
-        """``sum w ||A S P - p||^2`` (m^2 · weight)."""
+        """``sum w ||A S P - p||^2`` (m^2 · weight), plus the goals' own energy offsets where
+        ``p`` is what :meth:`project` returned last."""
         if b is None:
             b = self.rhs(p)
         KP = self.K @ P
         return float(np.einsum("nd,nd->", P, KP) - 2.0 * np.einsum("nd,nd->", P, b)
-                     + np.einsum("m,md,md->", self.wrow, p, p))
+                     + np.einsum("m,md,md->", self.wrow, p, p)) + self._offset_of(p)
 
     def state(self, P: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
         """Projections ``p`` (M, 3), ``b = G p`` (N, 3), ``K P`` (N, 3) and the energy at ``P``:
@@ -134,7 +153,7 @@ class GoalSystem:
         b = self.G @ p
         KP = self.K @ P
         E = float(np.einsum("nd,nd->", P, KP) - 2.0 * np.einsum("nd,nd->", P, b)
-                  + np.einsum("m,md,md->", self.wrow, p, p))
+                  + np.einsum("m,md,md->", self.wrow, p, p)) + self._offset_of(p)
         return p, b, KP, E
 
     def move_of(self, KP: np.ndarray, b: np.ndarray) -> np.ndarray:
