@@ -50,3 +50,45 @@ def test_bad_mode_and_stop_are_refused(arch):
     model, _ = model_from_graph(graph, scene)
     with pytest.raises(FormFindingError, match="stop 'soon'"):
         form_find(model, stop="soon")
+
+
+def test_stall_watch_calls_a_stall_only_when_the_same_pieces_stay_out():
+    from twin.design.formfind.solve import StallWatch
+
+    w = StallWatch(checks=4, ratio=0.8)
+    # getting in (each check 30 % closer): never a stall
+    assert not any(w.update([3], 1e-3 * 0.7**k) for k in range(12))
+    # stuck at 0.4-0.5 mm: a stall once the window is full, not before
+    w = StallWatch(checks=4, ratio=0.8)
+    calls = [w.update([3, 5], d) for d in (5e-4, 4e-4, 4.5e-4, 4.2e-4)]
+    assert calls == [False, False, False, True] and w.stalled
+    # a check that finds the shell not flat (or nothing outside) starts the window again
+    w = StallWatch(checks=4, ratio=0.8)
+    assert not any(w.update(o, 5e-4) for o in ([3], [3], None, [3], [3], [3]))
+    # different pieces each time: the shell is still moving, no stall
+    w = StallWatch(checks=4, ratio=0.8)
+    assert not any(w.update([k], 5e-4) for k in range(8))
+
+
+def test_a_stalled_shell_escalates_early():
+    """A tight stock: the shell is flat from the start with pieces just outside their outlines.
+    Without the stall test the fast mode waits for the run to settle before it escalates;
+    with it, the escalation comes after eight checks — the same thresholds, converged, and
+    the same answer for the same model."""
+    from twin.design.formfind.synthetic import Sphere, corrugated_strips
+
+    m = corrugated_strips(Sphere(3.0), n_strips=3, n_stations=6, b_range=(-0.15, 0.15), slack=(0.2, 0.6),
+                          overlap=0.02, seed=2)
+    for p in m.pieces:
+        p.margin = 2e-3  # the fast mode's inset
+    late = form_find(m, stop="residual", stall=None, max_iter=600)
+    early = form_find(m, stop="residual", max_iter=600)
+    assert late.converged and late.escalations == 1 and late.stalls == 0
+    assert early.converged and early.escalations == 1 and early.stalls == 1
+    assert early.iterations < 0.5 * late.iterations
+    faces = [tuple(f) for f in early.built.model.faces]
+    assert planarity(early.P, faces).max() <= 0.5e-3 and exact_violations(early.built, early.P) == []
+    again = form_find(m, stop="residual", max_iter=600)
+    assert again.iterations == early.iterations and np.array_equal(again.P, early.P)
+    # the settled mode never calls a stall
+    assert form_find(m, max_iter=600).stalls == 0
