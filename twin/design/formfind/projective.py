@@ -9,8 +9,11 @@ for the free points, the same matrix for x, y and z, factorised once with SuperL
 (``scipy.sparse.linalg.splu``) and reused for every iteration; it is refactorised only when
 the goal weights change (:meth:`ProjectiveSolver.set_weights`).  The tiny proximal term
 ``eps`` keeps the matrix definite when a point is touched by no absolute goal; it does not
-move the fixed point.  The iteration never increases the energy (Bouaziz et al. 2014,
-"Projective Dynamics", SIGGRAPH; ShapeOp).  Optional Anderson acceleration with the energy
+move the fixed point.  For goals whose projection is a closest point the iteration never
+increases the energy (Bouaziz et al. 2014, "Projective Dynamics", SIGGRAPH; ShapeOp); the
+fold and flap goals have an energy of their own (:mod:`.goals`), for which the gradient
+``2 (K P - G p)`` is still exactly the energy's, so the L-BFGS line search below keeps
+every step descending.  Optional Anderson acceleration with the energy
 safeguard of Peng et al. 2018 ("Anderson acceleration for geometry optimization and
 physics simulation", SIGGRAPH) cuts the iteration count several-fold.
 """
@@ -227,7 +230,9 @@ class ProjectiveSolver:
         """L-BFGS on the projective energy with the prefactored goal matrix as initial Hessian.
 
         The energy ``E(P) = sum w ||A S P - p(P)||^2`` has the gradient ``2 (K P - G p(P))``
-        (the gradient of a squared distance to a set is twice the offset to its projection),
+        (the gradient of a squared distance to a set is twice the offset to its projection;
+        the goals with an energy of their own choose ``p`` so that it holds for them too,
+        checked against finite differences in ``tests/design/test_formfind_goals.py``),
         so a step of length one along ``-K^-1 grad / 2`` *is* the local-global step (with
         ``h0_scale`` < 1 the start metric is softer on the hard goals, see
         :meth:`_factorise`); the two-loop recursion adds curvature learned from the last ``memory`` steps, which is
