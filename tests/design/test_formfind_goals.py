@@ -242,3 +242,38 @@ def test_closed_form_eigvec_and_polar_match_lapack():
     M = rng.normal(size=(500, 3, 2))
     u, _, vt = np.linalg.svd(M, full_matrices=False)
     np.testing.assert_allclose(G._polar32(M), u @ vt, atol=1e-10)
+
+
+@pytest.mark.parametrize("jit", [True, False])
+def test_flap_keeps_off_a_concave_notch(jit):
+    """A flap whose four corners are inside an L-shaped outline can still cover its notch
+    corner: the goal then has energy (the corner's squared depth), its gradient is that
+    energy's, and following its projection moves the flap off the notch."""
+    from shapely.geometry import Polygon
+
+    G.set_jit(jit)
+    try:
+        L_shape = np.array([[0, 0], [1, 0], [1, 0.45], [0.5, 0.45], [0.5, 1], [0, 1]], float)
+        reg = G.Regions([L_shape])
+        assert reg.n_reflex[0] == 1 and np.allclose(reg.reflex[0, 0], [0.5, 0.45])
+        # edge along x at y = 0.43, flap 30 mm up: its outer corners (0.32, 0.46) and
+        # (0.495, 0.46) are inside, the notch corner (0.5, 0.45) lies under the flap,
+        # nearest its chamfered side
+        P = np.array([[0.29, 0.43, 0.0], [0.525, 0.43, 0.0]])
+        f = G.FlapInside(idx=[[0, 1]], weight=1.0, regions=reg, region=np.array([0]), width=0.03, side=1.0)
+        ca, cb = f.corners(P[[0], :2], P[[1], :2])
+        assert reg.contains(np.vstack([ca, cb]), np.array([0, 0])).all()
+        p, off = f.project_energy(P)
+        E = float(np.sum((P - p[0]) ** 2)) + off
+        depth = (0.03 * (0.235 - 0.21) - 0.03 * 0.02) / np.hypot(0.03, 0.03)  # to the chamfer line
+        assert E == pytest.approx(depth**2, rel=1e-9)
+        assert _fd_consistent(f, P, mask=np.array([1.0, 1.0, 0.0])) < 1e-6
+        for _ in range(20):
+            P = f.project(P)[0]
+        q, off = f.project_energy(P)
+        assert float(np.sum((P - q[0]) ** 2)) + off < 1e-12
+        ca, cb = f.corners(P[[0], :2], P[[1], :2])
+        flap = Polygon([P[0, :2], P[1, :2], cb[0], ca[0]])
+        assert not flap.buffer(-1e-7).contains(Point(0.5, 0.45))
+    finally:
+        G.set_jit(True)

@@ -49,6 +49,20 @@ class Regions:
             b[r, n:] = poly[-1]
         self.a, self.b = a, b
         self.polygons = [np.asarray(p, dtype=float) for p in polygons]
+        # reflex (notch) corners per region, padded (R, V, 2) with counts (R,)
+        refl = []
+        for poly in self.polygons:
+            d1 = poly - np.roll(poly, 1, axis=0)
+            d2 = np.roll(poly, -1, axis=0) - poly
+            turn = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
+            area = 0.5 * float(np.sum(poly[:, 0] * np.roll(poly[:, 1], -1) - np.roll(poly[:, 0], -1) * poly[:, 1]))
+            tol = 1e-9 * float(np.max(np.abs(turn), initial=0.0))
+            refl.append(poly[turn * np.sign(area) < -tol])
+        V = max(1, max(len(r) for r in refl))
+        self.reflex = np.zeros((R, V, 2))
+        self.n_reflex = np.array([len(r) for r in refl], dtype=np.int64)
+        for k, r in enumerate(refl):
+            self.reflex[k, : len(r)] = r
 
     def _edges(self, region: np.ndarray) -> tuple:
         """Edge data gathered for ``region`` (n,): ``ax, ay, by, slope`` (n, E) each, kept
@@ -150,7 +164,10 @@ class FlapInside(GoalGroup):
     ``x - J^T r`` (``r = f - closest(f)``, ``J = df / d(a, b)``) and :meth:`project_energy`
     reports the energy as the goal's own: the gradient the solvers use is the energy's.
     (Shifting only the edge end next to the corner by ``-r``, the earlier projection, was
-    no closest point: it left out how the corners turn and slide with the edge.)
+    no closest point: it left out how the corners turn and slide with the edge.)  A concave
+    region's notch corner inside the flap adds ``w`` times its squared depth (its distance
+    to the nearest of the flap's outer edge and chamfered sides): a flap whose four corners
+    are inside can still cover a notch, which the stock-outline polygon test then reports.
     """
 
     regions: Regions = None  # type: ignore[assignment]
@@ -183,7 +200,7 @@ class FlapInside(GoalGroup):
         K = jit()
         if K is not None:
             out, off = K.flap(_c(P), self.idx, np.asarray(self.region, dtype=np.int64), self.width, self.side,
-                              self.regions.a, self.regions.b)
+                              self.regions.a, self.regions.b, self.regions.reflex, self.regions.n_reflex)
             return out, float(np.dot(self.weight, off))
         a, b = P[self.idx[:, 0], :2], P[self.idx[:, 1], :2]
         out = np.zeros((self.size, 2, 3))
@@ -199,7 +216,8 @@ class FlapInside(GoalGroup):
                 rr[o] = f[o] - c
             r.append(rr)
             r2 += np.sum(rr * rr, axis=1)
-        if not r2.any():
+        na, nb, p2 = self._notches(a, b)
+        if not r2.any() and not p2.any():
             return out, 0.0
         # corner Jacobians: t = (b - a) / L, n = s R t; d t / d b = (I - t t^T) / L
         t = b - a
@@ -219,12 +237,57 @@ class FlapInside(GoalGroup):
         J0a = I2 - J0b
         J1b = I2 + Qm - cp[:, None, None] * tt
         J1a = -(Qm - cp[:, None, None] * tt)
-        ga = np.einsum("gki,gk->gi", J0a, r[0]) + np.einsum("gki,gk->gi", J1a, r[1])
-        gb = np.einsum("gki,gk->gi", J0b, r[0]) + np.einsum("gki,gk->gi", J1b, r[1])
+        ga = np.einsum("gki,gk->gi", J0a, r[0]) + np.einsum("gki,gk->gi", J1a, r[1]) + na
+        gb = np.einsum("gki,gk->gi", J0b, r[0]) + np.einsum("gki,gk->gi", J1b, r[1]) + nb
         out[:, 0, :2] -= ga
         out[:, 1, :2] -= gb
-        off = r2 - np.sum(ga * ga, axis=1) - np.sum(gb * gb, axis=1)
+        off = r2 + p2 - np.sum(ga * ga, axis=1) - np.sum(gb * gb, axis=1)
         return out, float(np.dot(self.weight, off))
+
+    def _notches(self, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Notch corners inside the flaps: half the gradient of their squared depths with
+        respect to ``a`` and ``b`` ((g, 2) each) and the squared depths summed (g,)."""
+        g = self.size
+        ga, gb, p2 = np.zeros((g, 2)), np.zeros((g, 2)), np.zeros(g)
+        reg = np.asarray(self.region, dtype=np.int64)
+        nr = self.regions.n_reflex[reg]
+        if not nr.any():
+            return ga, gb, p2
+        t = b - a
+        L = np.maximum(np.linalg.norm(t, axis=1), 1e-300)
+        t = t / L[:, None]
+        s = self.side
+        n = np.stack([-t[:, 1], t[:, 0]], axis=1) * s[:, None]
+        d = self.width
+        c = np.minimum(d, 0.45 * L)
+        cp = np.where(0.45 * L < d, 0.45, 0.0)  # d c / d L
+        rho = np.sqrt(c * c + d * d)
+        for k in range(int(nr.max())):
+            v = self.regions.reflex[reg, k] - a
+            h = np.sum(v * n, axis=1)  # depth into the flap from its edge
+            q = np.sum(v * t, axis=1)  # position along the edge
+            s0 = (d * q - c * h) / rho  # inside the chamfered sides
+            s1 = (d * (L - q) - c * h) / rho
+            e = d - h  # below the outer edge
+            live = (k < nr) & (h > 0.0) & (e > 0.0) & (s0 > 0.0) & (s1 > 0.0)
+            if not live.any():
+                continue
+            # d/db: dt/db = Pt / L (Pt = I - t t^T), so dq/db = Pt v / L, dh/db = Pt (sR)^T v / L
+            Ptv = v - q[:, None] * t
+            Rv = np.stack([v[:, 1], -v[:, 0]], axis=1) * s[:, None]  # (sR)^T v
+            PtRv = Rv - np.sum(Rv * t, axis=1)[:, None] * t
+            dq_b, dh_b, dL_b = Ptv / L[:, None], PtRv / L[:, None], t
+            pen = np.minimum(e, np.minimum(s0, s1))
+            which = np.where(e <= np.minimum(s0, s1), 0, np.where(s0 <= s1, 1, 2))
+            for dq, dh, dL, gg in ((-t - dq_b, -n - dh_b, -t, ga), (dq_b, dh_b, dL_b, gb)):
+                dc = cp[:, None] * dL
+                drho = (c / rho)[:, None] * dc
+                d0 = (d[:, None] * dq - h[:, None] * dc - c[:, None] * dh - s0[:, None] * drho) / rho[:, None]
+                d1 = (d[:, None] * (dL - dq) - h[:, None] * dc - c[:, None] * dh - s1[:, None] * drho) / rho[:, None]
+                dp = np.where((which == 0)[:, None], -dh, np.where((which == 1)[:, None], d0, d1))
+                gg += np.where(live[:, None], pen[:, None] * dp, 0.0)
+            p2 += np.where(live, pen * pen, 0.0)
+        return ga, gb, p2
 
 
 @dataclass

@@ -456,9 +456,51 @@ def inside(P, idx, region, ea, eb):
 
 
 @njit(cache=True)
-def flap(P, idx, region, width, side, ea, eb):
+def _notch(vx, vy, tx, ty, nx, ny, s, L, d, c, cp, rho):
+    """A notch corner at ``v`` (from the edge start) inside the flap: ``(depth, d depth / d a
+    (x, y), d depth / d b (x, y))``; depth 0 where it is not inside (see
+    :meth:`~.goals2d.FlapInside._notches`)."""
+    h = vx * nx + vy * ny
+    q = vx * tx + vy * ty
+    s0 = (d * q - c * h) / rho
+    s1 = (d * (L - q) - c * h) / rho
+    e = d - h
+    if not (h > 0.0 and e > 0.0 and s0 > 0.0 and s1 > 0.0):
+        return 0.0, 0.0, 0.0, 0.0, 0.0
+    pvx, pvy = vx - q * tx, vy - q * ty
+    rvx, rvy = s * vy, -s * vx
+    rt = rvx * tx + rvy * ty
+    prx, pry = rvx - rt * tx, rvy - rt * ty
+    dqbx, dqby = pvx / L, pvy / L
+    dhbx, dhby = prx / L, pry / L
+    out = np.empty(4)
+    for side_b in range(2):
+        if side_b == 1:
+            dqx, dqy, dhx, dhy, dLx, dLy = dqbx, dqby, dhbx, dhby, tx, ty
+        else:
+            dqx, dqy, dhx, dhy, dLx, dLy = -tx - dqbx, -ty - dqby, -nx - dhbx, -ny - dhby, -tx, -ty
+        for comp in range(2):
+            dq = dqx if comp == 0 else dqy
+            dh = dhx if comp == 0 else dhy
+            dL = dLx if comp == 0 else dLy
+            dc = cp * dL
+            drho = c / rho * dc
+            if e <= min(s0, s1):
+                dp = -dh
+            elif s0 <= s1:
+                dp = (d * dq - h * dc - c * dh - s0 * drho) / rho
+            else:
+                dp = (d * (dL - dq) - h * dc - c * dh - s1 * drho) / rho
+            out[2 * side_b + comp] = dp
+    return min(e, min(s0, s1)), out[0], out[1], out[2], out[3]
+
+
+@njit(cache=True)
+def flap(P, idx, region, width, side, ea, eb, rp, rn):
     """Flap inside (see :class:`~.goals2d.FlapInside`): ``(out (g, 2, 3), energy offset per
-    member (g,))``, z = 0: the edge ends moved by ``-J^T r`` of the corners outside."""
+    member (g,))``, z = 0: the edge ends moved by ``-J^T r`` of the corners outside, and by
+    the depth gradients of the region's notch corners ``rp`` (R, V, 2; ``rn`` (R,) of them
+    per region) inside the flap."""
     g = idx.shape[0]
     out = np.zeros((g, 2, 3))
     off = np.zeros(g)
@@ -486,6 +528,18 @@ def flap(P, idx, region, width, side, ea, eb):
             cx, cy = _closest(f1x, f1y, ea, eb, region[m])
             r1x, r1y = f1x - cx, f1y - cy
         r2 = r0x * r0x + r0y * r0y + r1x * r1x + r1y * r1y
+        nax = nay = nbx = nby = 0.0
+        if rn[region[m]] > 0:
+            rho = np.sqrt(c * c + d * d)
+            for k in range(rn[region[m]]):
+                pen, pax, pay, pbx, pby = _notch(rp[region[m], k, 0] - ax, rp[region[m], k, 1] - ay, tx, ty, nx, ny,
+                                                 s, L, d, c, cp, rho)
+                if pen > 0.0:
+                    r2 += pen * pen
+                    nax += pen * pax
+                    nay += pen * pay
+                    nbx += pen * pbx
+                    nby += pen * pby
         if r2 == 0.0:
             continue
         # Pt = I - t t^T; sR = s [[0, -1], [1, 0]]; Q± = (d sR ± c I) Pt / L; tt = t t^T
@@ -502,10 +556,10 @@ def flap(P, idx, region, width, side, ea, eb):
         j0b00, j0b01, j0b10, j0b11 = qp00 + cp * t00, qp01 + cp * t01, qp10 + cp * t01, qp11 + cp * t11
         k00, k01, k10, k11 = qm00 - cp * t00, qm01 - cp * t01, qm10 - cp * t01, qm11 - cp * t11
         # g = J^T r: (J^T r)_i = sum_k J[k, i] r_k
-        gax = (1.0 - j0b00) * r0x - j0b10 * r0y - k00 * r1x - k10 * r1y
-        gay = -j0b01 * r0x + (1.0 - j0b11) * r0y - k01 * r1x - k11 * r1y
-        gbx = j0b00 * r0x + j0b10 * r0y + (1.0 + k00) * r1x + k10 * r1y
-        gby = j0b01 * r0x + j0b11 * r0y + k01 * r1x + (1.0 + k11) * r1y
+        gax = (1.0 - j0b00) * r0x - j0b10 * r0y - k00 * r1x - k10 * r1y + nax
+        gay = -j0b01 * r0x + (1.0 - j0b11) * r0y - k01 * r1x - k11 * r1y + nay
+        gbx = j0b00 * r0x + j0b10 * r0y + (1.0 + k00) * r1x + k10 * r1y + nbx
+        gby = j0b01 * r0x + j0b11 * r0y + k01 * r1x + (1.0 + k11) * r1y + nby
         out[m, 0, 0] -= gax
         out[m, 0, 1] -= gay
         out[m, 1, 0] -= gbx
