@@ -60,6 +60,34 @@ def test_bad_scenes_name_file_line_value_and_what_is_valid(text, match):
         parse_scene(text, "t.toml")
 
 
+TWO_ENDS = GOOD.replace('[[supports]]\nedge = "u0"\n', '[[supports]]\nedge = "u0"\n\n[[supports]]\nedge = "u1"\n')
+
+
+def test_depth_floor_is_read_on_a_span_supported_at_both_ends():
+    assert parse_scene(TWO_ENDS + "\n[corrugation]\ndepth_floor = 0.75\n", "t.toml").depth_floor == 0.75
+    assert parse_scene(TWO_ENDS + "\n[corrugation]\ndepth_floor = 1\n", "t.toml").depth_floor == 1.0
+    assert parse_scene(TWO_ENDS, "t.toml").depth_floor == 0.0  # omitted: no floor
+
+
+@pytest.mark.parametrize("value, match", [
+    ("0.0", r"t.toml:\d+: corrugation.depth_floor: 0.0 is invalid; expected a fraction of the maximum depth, 0 < depth_floor <= 1"),
+    ("-0.5", r"t.toml:\d+: corrugation.depth_floor: -0.5 is invalid; expected .* 0 < depth_floor <= 1"),
+    ("1.2", r"t.toml:\d+: corrugation.depth_floor: 1.2 is invalid; expected .* 0 < depth_floor <= 1"),
+    ("75", r"corrugation.depth_floor: 75.0 is invalid"),
+    ('"high"', r"t.toml:\d+: corrugation.depth_floor: 'high' is not a number"),
+    ("true", r"corrugation.depth_floor: True is not a number"),
+])
+def test_bad_depth_floor_names_file_line_value_and_what_is_valid(value, match):
+    with pytest.raises(ConfigError, match=match):
+        parse_scene(TWO_ENDS + f"\n[corrugation]\ndepth_floor = {value}\n", "t.toml")
+
+
+def test_depth_floor_on_a_cantilever_is_refused():
+    with pytest.raises(ConfigError, match=r"t.toml:\d+: corrugation.depth_floor: 0.75: a depth floor applies to a span "
+                                          r"supported at both ends; this span 'u' has a support on only one of u0, u1"):
+        parse_scene(GOOD + "\n[corrugation]\ndepth_floor = 0.75\n", "t.toml")
+
+
 def test_missing_scene_file(tmp_path):
     with pytest.raises(ConfigError, match="no such scene file"):
         load_scene(tmp_path / "x.toml")

@@ -15,7 +15,29 @@ of a plate should not be greater than 40 degrees").  Here:
   reference sheet + snow + |wind| (this factor is twin's extension of the rule of thumb);
 * along the span the depth follows the bending moment, ``h(a) = h_max sqrt(m(a) / m_max)``
   (stiffness ∝ h^2 ∝ m): a cantilever tapers linearly from the support, ``h = h_max (1 - a)``;
-  a span between two supports has ``h = 2 h_max sqrt(a (1 - a))``; never below ``min_depth``.
+  a span between two supports has ``h = 2 h_max sqrt(a (1 - a))``, but never below
+  ``f h_max``, ``f`` = the scene's ``[corrugation] depth_floor`` (0 < f <= 1; omitted: no
+  floor): ``h = h_max max(2 sqrt(a (1 - a)), f)``; never below ``min_depth``.
+
+**Why a floor at both ends, and f = 0.72 for the doubly curved spans.**  The moment taper is
+twin's extension of Ketchum's rule, whose depth is constant along the span (f = 1).  It sees
+bending only; toward the supports of a two-support span the shear is largest and the reaction
+must be carried into the folds, where shallow flanks cripple and shear-buckle, so folded-plate
+practice keeps the depth up toward the supports instead of letting it fall to nothing there.
+On a doubly curved span the taper is also not buildable: where the depth changes along the
+span a flank's rise changes, so the flank twists, and fold lines across a flank cannot take
+that twist.  The square-root taper is steepest at the supports (``dh/da -> inf``); a floor
+cuts that part off: at f = 0.72 the depth is constant over the outer 15 % of the span at
+each end.  Measured (form-finding fast and settled, grouping seed 0, five random-600 stocks;
+vault3 synclastic, saddle anticlastic): with the plain taper the worst fold ends 28-168 deg
+off its target, the mean distance to the target is 12-36 mm and 9-22 % of the folds bend
+the wrong way; with f = 0.72: vault3 7-19 deg, 7-14 mm, 1-14 %; saddle 4-11 deg, 7-14 mm,
+2-11 % (and 31-264 iterations instead of 370-867).  Of the floors tried (0.6-1.0) 0.72 is
+the one whose 20 solves all converged (0.7: 19, 0.75: 18, 0.78: 14 of 20; 0.8: 10 of 12;
+0.9 and 1.0: 0 of 4 on the bundled stock; each failure is one piece's cut outside its stock
+outline, those looked at across a notch of a concave outline: deeper flanks near the
+supports are wider and need bigger pieces).  The arch (single-curved: its flanks need no
+twist) and the cantilever canopy keep the plain taper (no ``depth_floor`` in their scenes).
 
 The canopy scene (a 1.75–2.25 m cantilever) comes out at about 0.4 m at its support, tapering
 outwards.  The reference sheet is 1 mm galvanised steel; :func:`piece_depth_factor` scales
@@ -47,7 +69,8 @@ __all__ = ["SurfaceAnalysis", "analyse", "strips_for", "neighbours", "transition
 #: The sheet the strip widths are computed for: (E Pa, t m, density kg/m^3) — 1 mm galvanised steel.
 REFERENCE_SHEET = (200e9, 0.001, 7850.0)
 DEPTH_RULE_SOURCE = ("Ketchum, Shell Types and Forms, 'Folded plates': depth ≈ 0.10 x span, "
-                     "plate slope <= 40 deg; cantilever as a 2L span; h ∝ sqrt(moment) along the span")
+                     "plate slope <= 40 deg; cantilever as a 2L span; h ∝ sqrt(moment) along the span, "
+                     "kept >= depth_floor x max between two supports")
 _NA, _NB = 41, 81
 
 
@@ -173,6 +196,8 @@ def _analyse(scene: DesignScene, params: GroupingParams) -> SurfaceAnalysis:
         shape = 1.0 - a
     else:
         shape = 2.0 * np.sqrt(np.clip(a * (1.0 - a), 0.0, None))
+        if scene.depth_floor > 0.0:
+            shape = np.maximum(shape, scene.depth_floor)
     depth = np.maximum(h_max * shape, scene.min_depth)
     cross = across[:, -1]
     if params.corrugations > 0:
@@ -188,7 +213,8 @@ def _analyse(scene: DesignScene, params: GroupingParams) -> SurfaceAnalysis:
     depth, b_of_s = _frozen(depth, b_of_s)
     return SurfaceAnalysis(a=a, span_length=span_length, effective_span=l_eff, cantilever=cantilever,
                            load=float(q), depth=depth, cross_width=cross, corrugations=n, b_of_s=b_of_s,
-                           notes={"h_max": h_max, "load_factor": f_q, "rule": DEPTH_RULE_SOURCE},
+                           notes={"h_max": h_max, "load_factor": f_q, "rule": DEPTH_RULE_SOURCE,
+                                  "depth_floor": 0.0 if cantilever else scene.depth_floor},
                            b=b, grid=P, ka=ka, along=along, across=across)
 
 

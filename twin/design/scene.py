@@ -33,6 +33,8 @@ Format (SI units; every table but ``[surface]`` and ``[[supports]]`` optional)::
     count = 0                        # corrugations across the span (0: from the analysis)
     flank_angle_deg = 40.0
     min_depth = 0.06                 # m
+    depth_floor = 0.72               # spans supported at both ends only: the depth stays
+                                     # >= this fraction of its maximum (0 < x <= 1; omit: no floor)
 
 Every error is a :class:`twin.errors.ConfigError` naming the file, the line where it can be
 found, the bad value and what is valid.
@@ -59,7 +61,7 @@ _TABLES = {
     "supports": {"edge", "kind", "range"},
     "loads": {"self_weight", "snow", "wind"},
     "tolerances": {"width", "length", "overlap"},
-    "corrugation": {"count", "flank_angle_deg", "min_depth"},
+    "corrugation": {"count", "flank_angle_deg", "min_depth", "depth_floor"},
 }
 
 
@@ -213,11 +215,21 @@ def parse_scene(text: str, path: str = "<scene>", base: Path | None = None) -> D
     if not 5.0 <= angle <= 70.0:
         raise ctx.err("corrugation", "flank_angle_deg", f"{angle!r} is invalid; expected 5 to 70 degrees")
     min_depth = ctx.number(cg, "corrugation", "min_depth", 0.05)
+    depth_floor = 0.0
+    if "depth_floor" in cg:
+        depth_floor = ctx.number(cg, "corrugation", "depth_floor", 0.0, positive=False)
+        if not 0.0 < depth_floor <= 1.0:
+            raise ctx.err("corrugation", "depth_floor", f"{depth_floor!r} is invalid; expected a fraction of the "
+                          "maximum depth, 0 < depth_floor <= 1 (omit it for no floor)")
+        if sum(1 for e in {s.edge for s in supports} if e in ends) < 2:
+            raise ctx.err("corrugation", "depth_floor", f"{depth_floor!r}: a depth floor applies to a span supported "
+                          f"at both ends; this span {span!r} has a support on only one of {ends[0]}, {ends[1]} "
+                          "(a cantilever tapers from its support: omit depth_floor)")
 
     return DesignScene(
         name=name, surface=nurbs, supports=tuple(supports), span=span, loads=loads, tolerances=tol,
         stock=stock, source=path, surface_name=surface_name, corrugations=count,
-        flank_angle=math.radians(angle), min_depth=min_depth, case=case, support_rule=rule,
+        flank_angle=math.radians(angle), min_depth=min_depth, depth_floor=depth_floor, case=case, support_rule=rule,
     )
 
 

@@ -136,6 +136,9 @@ class DesignScene(Record):
         corrugations: number of corrugations across the span (``0``: from the analysis).
         flank_angle: corrugation flank slope against the mid-surface (rad).
         min_depth: smallest corrugation depth (m).
+        depth_floor: on a span supported at both ends, the depth never falls below this
+            fraction of its maximum (0: no floor, the bending-moment taper down to
+            ``min_depth``; see :mod:`twin.design.analysis`).
         case: surface case I-IV of the tectonic rules (``"I"`` .. ``"IV"``).
         support_rule: ``"stiff_at_support"`` (case IV: heavier/stiffer material toward the
             supports) or ``"uniform"``.
@@ -155,6 +158,7 @@ class DesignScene(Record):
     corrugations: int = 0
     flank_angle: float = 0.6981317007977318  # 40 deg
     min_depth: float = 0.05
+    depth_floor: float = 0.0
     case: str = "I"
     support_rule: str = "uniform"
 
