@@ -8,7 +8,7 @@ import pytest
 
 from twin.design.formfind.bridge import form_find_graph, model_from_graph
 from twin.design.formfind.residuals import exact_violations, planarity
-from twin.design.formfind.solve import form_find
+from twin.design.formfind.solve import FAST_STALL, form_find
 from twin.errors import FormFindingError
 
 def test_fast_mode_meets_the_thresholds_sooner(arch):
@@ -82,13 +82,15 @@ def test_a_stalled_shell_escalates_early():
     for p in m.pieces:
         p.margin = 2e-3  # the fast mode's inset
     late = form_find(m, stop="residual", stall=None, max_iter=600)
-    early = form_find(m, stop="residual", max_iter=600)
+    early = form_find(m, stop="residual", stall=FAST_STALL, max_iter=600)
     assert late.converged and late.escalations == 1 and late.stalls == 0
     assert early.converged and early.escalations == 1 and early.stalls == 1
     assert early.iterations < 0.5 * late.iterations
     faces = [tuple(f) for f in early.built.model.faces]
     assert planarity(early.P, faces).max() <= 0.5e-3 and exact_violations(early.built, early.P) == []
-    again = form_find(m, stop="residual", max_iter=600)
+    again = form_find(m, stop="residual", stall=FAST_STALL, max_iter=600)
     assert again.iterations == early.iterations and np.array_equal(again.P, early.P)
     # the settled mode never calls a stall
-    assert form_find(m, max_iter=600).stalls == 0
+    assert form_find(m, stall=FAST_STALL, max_iter=600).stalls == 0
+    # and the fast mode's default leaves it off
+    assert form_find(m, stop="residual", max_iter=600).iterations == late.iterations

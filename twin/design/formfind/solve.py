@@ -8,8 +8,8 @@ settled solve leaves a piece outside its outline, the ``inside`` goals of that p
 made ten times stronger; if a face is not planar enough, isometry and planarity three times
 stronger; and the solve goes on (the projective solver then refactorises its matrix: the
 only time it does), at most ``max_escalations`` times (5: vault3's settled solve needs 4,
-each of the later ones a few pieces and 7-35 iterations).  The fast mode also escalates on a
-stall (:class:`StallWatch`) instead of waiting for the run to settle.
+each of the later ones a few pieces and 7-35 iterations).  With ``stall`` the fast mode also
+escalates on a stall (:class:`StallWatch`) instead of waiting for the run to settle.
 """
 
 from __future__ import annotations
@@ -70,7 +70,10 @@ class FormResult:
 #: the fast mode's line search: (smallest step, drop the L-BFGS memory when it is reached);
 #: see :attr:`ProjectiveSolver.ls_min_step`
 FAST_LINE_SEARCH = (1.0 / 16.0, True)
-#: the fast mode's stall test (window in checks, shrink ratio), see :class:`StallWatch`
+#: a stall test for the fast mode (window in checks, shrink ratio), see :class:`StallWatch`;
+#: opt-in (``form_find(..., stall=FAST_STALL)``): it saves iterations on stalled shells but
+#: stops them less relaxed, and the generative loop's FE deflection moves with how relaxed
+#: the form is (BENCHMARKS.md "Loop fidelity"), so the loop's fast mode does not use it
 FAST_STALL = (8, 0.8)
 
 
@@ -78,7 +81,7 @@ def form_find(model: FormModel, solver: str = "projective", planarity_tol: float
               move_tol: float = 1e-5, energy_rtol: float = 1e-4, max_iter: int | None = None, max_seconds: float | None = None,
               method: str = "lbfgs", memory: int = 8, max_escalations: int = 5,
               exact_residuals: bool = True, stop: str = "settled", check_every: int = 5,
-              stall: tuple[int, float] | None = FAST_STALL) -> FormResult:
+              stall: tuple[int, float] | None = None) -> FormResult:
     """Form-find ``model`` with ``solver`` (``"projective"`` or ``"dr"``).
 
     Args:
@@ -95,8 +98,8 @@ def form_find(model: FormModel, solver: str = "projective", planarity_tol: float
             stop as soon as they hold: the fast mode for the generative loop; the same
             thresholds, so ``converged`` means the same, only the unspent energy drift
             — target distance, fairness — differs).
-        stall: the fast mode's stall test ``(checks, ratio)`` (:class:`StallWatch`; ``None``
-            turns it off): a flat shell with the same pieces just outside, not getting in,
+        stall: a stall test for the fast mode, ``(checks, ratio)`` (:class:`StallWatch`,
+            e.g. :data:`FAST_STALL`; default ``None``: off): a flat shell with the same pieces just outside, not getting in,
             ends the run early and escalates them then, instead of once the run settles.
     """
     if solver not in SOLVERS:
