@@ -2,16 +2,14 @@
 chosen for this; see twin.design.formfind.model.Weights).  ~20 s for four layouts and
 eight solves: the guard on that choice.
 
-The folds are checked too.  On the cantilever canopy and the arch they end near their
-targets.  Vault and saddle span between supports at both ends with a corrugation that is
-shallow at both (the depth rule of twin.design.analysis): there the flanks must twist,
-which fold lines across them cannot do, and nothing is free to relax it, so form-finding
-over-bends a few folds near the supports and some end bent the other way (measured,
-grouping seed 0, both modes, two solver versions: 20-24 % of folds the other way; the
-largest error 26-103 degrees, a handful of folds at the supports whose share of the twist
-moves with any change to the solver; with a constant depth instead it is 5-7 degrees).
-So the bounds are on the bulk (90th percentile and median error, measured at most 14.3
-and 3.1 degrees), on the share bent the other way, and on no fold being folded over."""
+The folds are checked too, against what each scene family reaches (grouping seed 0, both
+modes, measured 2026-12-12): the largest fold error 4-24 degrees (the arch's fast form the
+roughest), the 90th percentile at most 13.5, the settled median at most 2.2; the share bent
+the other way 0-18 % fast, 0-10 % settled.  Vault and saddle span between supports at both
+ends: without their depth floor (``[corrugation] depth_floor``, twin.design.analysis) the
+flanks twist and the largest error was 57-103 degrees, so the bound on it guards the floor
+too.  The bounds leave room for solver changes (the largest error is a handful of folds
+and moves with them; the bulk does not)."""
 
 from __future__ import annotations
 
@@ -22,9 +20,9 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 
-# scene: share of folds at most bent the other way (both modes; measured: arch 21 %,
-# canopy 9 %, vault3 20 %, saddle 22 %)
-WRONG_WAY = {"arch": 0.25, "canopy": 0.15, "vault3": 0.25, "saddle": 0.25}
+# scene: share of folds at most bent the other way (both modes; measured: arch 18 %,
+# canopy 5 %, vault3 12 %, saddle 2 %)
+WRONG_WAY = {"arch": 0.25, "canopy": 0.10, "vault3": 0.18, "saddle": 0.08}
 
 
 @pytest.mark.parametrize("name", ["arch", "canopy", "vault3", "saddle"])
@@ -57,10 +55,10 @@ def test_every_scene_converges_fast_and_settled(name):
         err = np.degrees(np.abs(th - tgt))
         assert len(folds) == len(graph.fold_edges)
         assert err.max() == pytest.approx(rec.residuals["max_fold_angle_error_deg"], abs=1e-6)
-        assert err.max() < 150.0, (name, mode, err.max())  # no fold folded over
+        assert err.max() < 40.0, (name, mode, err.max())
         assert np.percentile(err, 90) <= 16.0, (name, mode, np.percentile(err, 90))
         assert rec.residuals["mountain_valley_violations"] <= max_wrong * len(folds), (name, mode, rec.residuals)
         if mode == "settled":
-            assert np.median(err) <= 3.5, (name, np.median(err))
+            assert np.median(err) <= 3.0, (name, np.median(err))
             if name in ("arch", "canopy"):
                 assert rec.residuals["mountain_valley_violations"] == 0
