@@ -43,8 +43,12 @@ class Weights:
     planarity 15, pull 0.05, fold angle 0.1 converge in all eight; 10/10 (with fold 0.05 or
     0.1) fails saddle settled, 20/20 converges too but leaves the canopy's fast form rougher
     (125 / 17 mm max / mean off target against 52 / 15), and a stronger pull (0.1-0.15, fold
-    0.1-0.3: forms nearer the target on canopy and arch) fails vault3 (pieces pulled out of
-    their outlines).
+    0.1-0.3: forms nearer the target on canopy and arch) failed vault3 (pieces pulled out of
+    their outlines) before vault3 and saddle had their depth floor and every goal's gradient
+    was its energy's.  Now all eight converge with pull 0.1-0.3 (fold 0.2-0.3), nearer the
+    target (canopy settled 6.2 → 3.1 mm mean at pull 0.15, fold 0.3); not yet the default:
+    the generative loop's feasibility and timing were not re-measured with it (BENCHMARKS.md
+    "Form-finding").
     """
 
     isometry: float = 15.0
