@@ -134,3 +134,28 @@ def test_write_json_fast_matches_the_careful_writer(tmp_path):
     # NaN and numpy integers are not JSON-clean: the careful writer's conversion applies
     write_json_fast(tmp_path / "n.json", {"v": float("nan"), "i": np.int64(3), "arr": np.arange(2)})
     assert json.loads((tmp_path / "n.json").read_text()) == {"v": None, "i": 3, "arr": [0, 1]}
+
+
+def test_settled_mode_evaluates_the_settled_form(tmp_path):
+    """``formfind="settled"``: the candidate's structure is the FE of the form at the goals'
+    equilibrium (the one refinement and fabrication use), not of the fast mode's first form
+    that meets the thresholds; an unknown mode is refused naming it."""
+    from twin.design.evaluate import evaluate
+    from twin.design.formfind.bridge import form_find_graph
+    from twin.design.optimize import evaluator as E
+
+    with pytest.raises(ConfigError, match="'relaxed' is not one of fast, settled"):
+        E.DesignEvaluator(str(ARCH), formfind="relaxed")
+    ev = E.DesignEvaluator(str(ARCH), seed=0, formfind="settled")
+    fast = E.DesignEvaluator(str(ARCH), seed=0)
+    inp, limit = ev.context()
+    x = np.full(N_GENES, 0.5)
+    c = ev(x, tmp_path / "settled" / "c0")
+    f = fast(x, tmp_path / "fast" / "c0")
+    rec_s = json.loads(Path(c.files["formfound"]).read_text())
+    rec_f = json.loads(Path(f.files["formfound"]).read_text())
+    assert rec_s["iterations"] > rec_f["iterations"]
+    layout, graph = inp.layout(decode(x, inp.pieces, seed=0, base=E._NO_SPLITS))
+    ff, _ = form_find_graph(graph, inp.scene, mode="settled", max_iter=3000)
+    want = evaluate(inp.scene, inp.by_id, layout, ff, limit=limit, supports=list(ff.supports) or list(ff.anchors))
+    assert c.objectives["deflection_mm"] == pytest.approx(want["objectives"]["deflection_mm"], rel=1e-12)

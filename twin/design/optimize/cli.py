@@ -104,7 +104,7 @@ def _cmd_run(args) -> int:
     if (out / "archive.sqlite").exists():
         raise ConfigError(f"{out}: already holds a run; use `twin design resume {out}` or another --out")
     conf = {"scene_path": str(Path(args.scene).resolve()), "stock": args.stock, "seed": args.seed,
-            "formfind_seconds": args.formfind_seconds, "splits": args.splits}
+            "formfind_seconds": args.formfind_seconds, "formfind": args.formfind, "splits": args.splits}
     ev = DesignEvaluator(**conf)
     prefs = _preferences(args, ev.objectives)
     out.mkdir(parents=True, exist_ok=True)
@@ -258,6 +258,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--formfind-seconds", type=float, default=None,
                    help="wall-clock budget of a candidate's form-finding (s); default: the iteration cap alone, "
                         "so results do not depend on the machine's load")
+    p.add_argument("--formfind", default="fast", choices=["fast", "settled"],
+                   help="each candidate's form-finding: fast (stop once the thresholds hold, ~0.1 s) or settled "
+                        "(to equilibrium, ~0.5 s; the FE then sees the form that would be built)")
     p.add_argument("--splits", action="store_true",
                    help="let the grouping split a corrugation's lane count at a station (slower; off in the loop)")
     p.add_argument("--out", required=True, help="run directory")

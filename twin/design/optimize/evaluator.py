@@ -93,6 +93,10 @@ def _warm_formfinding(inp) -> None:
         pass
 
 
+#: the loop's form-finding modes and their iteration caps
+FORMFIND_MODES = {"fast": 600, "settled": 3000}
+
+
 @dataclass
 class DesignEvaluator:
     """Evaluates genomes on one scene and stock.
@@ -104,6 +108,11 @@ class DesignEvaluator:
             (default): the iteration cap alone (600 fast-mode iterations, ~1 s), so a
             candidate's result does not depend on the machine's load (a wall-clock stop
             made the same genome end differently on a busy machine).
+        formfind: ``"fast"`` (default: stop once the thresholds hold, ~0.1 s per canopy
+            candidate) or ``"settled"`` (to the goals' equilibrium, ~0.5 s).  The fast form
+            is less relaxed, and the FE deflection moves with it: on 12 steep canopy genomes
+            a median 36 % (up to 5×) off the settled form's (BENCHMARKS.md "Loop fidelity"),
+            so ``"settled"`` ranks the structure on the form that would be built.
         splits: let the grouping split a corrugation's lane count at a station
             (``GroupingParams.split_at``, on in ``twin design layout``).  Off by default in
             the loop: on the canopy it costs ~10–50 ms per candidate (tried on every genome
@@ -118,12 +127,19 @@ class DesignEvaluator:
     stock: str | None = None
     seed: int = 0
     formfind_seconds: float | None = None
+    formfind: str = "fast"
     splits: bool = False
     write_files: bool = True
     objectives: tuple[str, ...] = OBJECTIVES
     constraints: tuple[str, ...] = CONSTRAINTS
     xl: np.ndarray = field(default_factory=lambda: np.zeros(N_GENES))
     xu: np.ndarray = field(default_factory=lambda: np.ones(N_GENES))
+
+    def __post_init__(self) -> None:
+        if self.formfind not in FORMFIND_MODES:
+            from twin.errors import ConfigError
+
+            raise ConfigError(f"form-finding mode {self.formfind!r} is not one of {', '.join(FORMFIND_MODES)}")
 
     def context(self):
         """``(DesignInputs, deflection limit)`` of this process (built on first use)."""
@@ -140,7 +156,8 @@ class DesignEvaluator:
         if seen is not None:  # the same design as an earlier candidate: its result, no physics again
             return self._candidate(x, seen, time.perf_counter() - t0)
         try:
-            ff, _ = form_find_graph(graph, inp.scene, mode="fast", max_iter=600, max_seconds=self.formfind_seconds)
+            ff, _ = form_find_graph(graph, inp.scene, mode=self.formfind, max_iter=FORMFIND_MODES[self.formfind],
+                                    max_seconds=self.formfind_seconds)
             ev = evaluate(inp.scene, inp.by_id, layout, ff, limit=limit, supports=list(ff.supports) or list(ff.anchors))
         except Exception as exc:  # recorded for the design's repeats, then handled as any failure
             self._remember(key, Path(workdir), {"reason": f"{type(exc).__name__}: {exc}"})
