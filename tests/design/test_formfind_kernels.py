@@ -78,7 +78,15 @@ def test_degenerate_faces_project_alike(jit_and_numpy):
 
 
 def test_solves_agree_compiled_and_numpy(jit_and_numpy):
+    """The same solve, compiled and numpy, agrees to round-off; with the stock-limit
+    escalations both converge, but which pieces an escalation strengthens can turn on
+    round-off where one sits at the limit (seed 4: 3 escalations, forms 11 mm apart), so
+    there the thresholds are compared, not the points."""
+    a, b = jit_and_numpy(lambda: form_find(_model(4), max_iter=400, max_escalations=0))
+    assert a.iterations == b.iterations
+    assert abs(a.result.energy - b.result.energy) <= 1e-7 * a.result.energy  # measured 4e-9
+    assert np.abs(a.P - b.P).max() < 1e-9
     a, b = jit_and_numpy(lambda: form_find(_model(4), max_iter=400))
-    assert a.converged and b.converged
-    assert abs(a.result.energy - b.result.energy) <= 1e-3 * a.result.energy
-    assert np.abs(a.P - b.P).max() < 1e-3
+    assert a.converged and b.converged and a.escalations == b.escalations
+    for r in (a, b):
+        assert r.residuals["boundary_violations"] == 0 and r.residuals["max_isometry_mm"] <= 1.0

@@ -268,3 +268,27 @@ def test_every_goal_gradient_is_its_energys_at_a_steep_state(steep_state):
     # the plain step descends: its directional derivative is negative and so is the change
     assert float(np.sum(g * D0[F])) < 0
     assert system.state(P + 1e-3 * D0)[3] < E
+
+
+def test_escalation_keeps_the_sheet_from_stretching():
+    """The canopy solution whose settled form once came out 9.3 mm stretched (two
+    escalations made its stock goals 100× stronger against isometry's 15): an escalated
+    piece's isometry is strengthened with its stock goals, so the form stays developable."""
+    from twin.design.formfind.solve import _strengthen
+    from twin.design.formfind.system import GoalSystem
+
+    m = corrugated_strips(Sphere(4.0), n_strips=6, n_stations=6, b_range=(-0.15, 0.15), slack=(0.3, 0.9),
+                          overlap=0.02, seed=5)
+    b = build(m)
+    system = GoalSystem(len(b.P0), b.groups, fixed=b.fixed)
+    iso = next(g for g in system.groups if g.name == "isometry")
+    ins = next(g for g in system.groups if g.name == "inside")
+    w_iso, w_in = iso.weight.copy(), ins.weight.copy()
+    _strengthen(b, system, {0})
+    owner = {p: k for k, pp in enumerate(b.piece_points) for p in pp}
+    mine = np.array([owner[int(p)] == 0 for p in iso.idx[:, -1]])
+    assert mine.any() and not mine.all()
+    assert np.allclose(iso.weight[mine], 10 * w_iso[mine]) and np.allclose(iso.weight[~mine], w_iso[~mine])
+    assert (ins.weight > w_in).any()
+    r = form_find(m)
+    assert r.converged and r.residuals["max_isometry_mm"] <= 1.0, r.residuals

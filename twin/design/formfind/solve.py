@@ -243,8 +243,11 @@ def outside_distance(built: Built, P: np.ndarray, pieces: list[int]) -> float:
 
 
 def _strengthen(built: Built, system: GoalSystem, pieces: set[int], sheet: bool = False) -> None:
-    """Ten times stronger stock-limit goals on ``pieces``, and with ``sheet`` three times
-    stronger isometry and planarity everywhere; reassembles the system."""
+    """Ten times stronger stock-limit goals on ``pieces`` — and their faces' isometry with
+    them: the sheet is as hard a limit as its stock, so the soft goals give way, not the
+    metal (stock goals alone, ×100 after two escalations against isometry's 15, stretched a
+    canopy piece's pattern 9.3 mm) — and with ``sheet`` three times stronger isometry and
+    planarity everywhere; reassembles the system."""
     owner = np.zeros(len(built.P0), dtype=np.int64) - 1
     for k, pp in enumerate(built.piece_points):
         owner[np.asarray(pp)] = k
@@ -252,6 +255,8 @@ def _strengthen(built: Built, system: GoalSystem, pieces: set[int], sheet: bool 
         if g.name in ("inside", "flap_inside") and pieces:
             m = np.isin(owner[g.idx[:, 0]], list(pieces))
             g.weight[m] *= 10.0
+        if g.name == "isometry" and pieces:  # a face's last point is one of its pattern points
+            g.weight[np.isin(owner[g.idx[:, -1]], list(pieces))] *= 10.0
         if sheet and g.name in ("isometry", "planarity"):
             g.weight *= 3.0
     system.assemble()
