@@ -3,7 +3,8 @@
 Input, the first that exists:
 
 1. ``ctx.state["selection"]["dir"]`` — the solution the designer selected (evaluation stage);
-2. ``ctx.state["design"]["canopy"]["dir"]`` — the canopy's layout/form-found directory;
+2. ``ctx.state["design"]["canopy"]["dir"]`` — the canopy's layout/form-found directory (also
+   when the selection's plan fails: the reason is logged and kept in the results' ``note``);
 3. otherwise a small synthetic corrugated shell form-found by the design engine
    (:func:`twin.design.formfind.synthetic.corrugated_strips`), so the stage runs on its own;
 4. and where the design engine is not installed, two hand-made pieces (no joints).
@@ -135,10 +136,24 @@ def run(ctx) -> None:
         src_label = "synthetic"
         sel, stock = _synthetic_solution(out, ctx.quick, ctx.seed)
     if sel:
-        d, ff, layout = find_solution(sel)
-        sources = load_sources(ff, layout, stock, db, read_meshgraph(d))
-        order = layout_order(layout)
-        plan, bolts = build_plan(ff, sources, order, source=str(d), table=table)
+        from twin.errors import FabricationError
+
+        fallback = ((ctx.state.get("design") or {}).get("canopy") or {}).get("dir")
+        try:
+            d, ff, layout = find_solution(sel)
+            sources = load_sources(ff, layout, stock, db, read_meshgraph(d))
+            plan, bolts = build_plan(ff, sources, layout_order(layout), source=str(d), table=table)
+        except FabricationError as exc:
+            if src_label != "selection" or not fallback:
+                raise
+            # the selection cannot be made: say why, and plan the design stage's canopy so the
+            # stages after this one still run (the failure is in the results, not hidden)
+            note = f"the selected solution cannot be fabricated ({exc}); planned the design stage's canopy instead"
+            ctx.log(f"fab: {note}")
+            src_label = "design"
+            d, ff, layout = find_solution(fallback)
+            sources = load_sources(ff, layout, stock, None, read_meshgraph(d))
+            plan, bolts = build_plan(ff, sources, layout_order(layout), source=str(d), table=table)
         title = f"Cut list — {ff.scene or src_label}"
     else:
         src_label, ff, bolts = "hand-made", None, []
