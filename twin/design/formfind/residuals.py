@@ -23,6 +23,7 @@ from twin.design.formfind.goals import signed_fold_angle
 from twin.design.formfind.model import Built
 
 __all__ = ["planarity", "face_groups", "target_distance", "residuals", "cut_polygons", "flap_polygon", "fast_check",
+           "check_points", "outside_distance",
            "concave_pieces", "exact_violations", "FLAP_CHAMFER"]
 
 #: Overlap flaps are trapezoids: their ends are chamfered at 45° so neighbouring flaps do
@@ -118,10 +119,9 @@ def _cut_polygon(built: Built, P: np.ndarray, pc: int):
     return unary_union(parts)
 
 
-def fast_check(built: Built, P: np.ndarray) -> np.ndarray:
-    """Vectorised boundary test: per piece, are all its pattern points and flap corners inside
-    its stock outline?  → bool (pieces,).  Exact for convex outlines; :func:`residuals`
-    makes the exact polygon test."""
+def check_points(built: Built, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The points the vertex test checks: every pattern point and the two outer corners of
+    every overlap flap, ``(q (m, 2) m, piece (m,) int)``."""
     idx = getattr(built, "_fast_idx", None)
     if idx is None:  # gathered once per build: the stop test asks every few iterations
         pts = np.arange(built.n3, len(built.P0))
@@ -134,21 +134,39 @@ def fast_check(built: Built, P: np.ndarray) -> np.ndarray:
                np.array([f[4] for f in fl], dtype=np.int64))
         built._fast_idx = idx
     pts, pc, ia, ib, w, sd, owner = idx
+    if not len(ia):
+        return P[pts, :2], pc
+    a = P[ia, :2]
+    b = P[ib, :2]
+    t = b - a
+    L = np.maximum(np.linalg.norm(t, axis=1), 1e-300)
+    t = t / L[:, None]
+    n = np.stack([-t[:, 1], t[:, 0]], axis=1) * sd[:, None]
+    c = np.minimum(FLAP_CHAMFER * w, 0.45 * L)[:, None]
+    return (np.concatenate([P[pts, :2], a + w[:, None] * n + c * t, b + w[:, None] * n - c * t]),
+            np.concatenate([pc, owner, owner]))
+
+
+def fast_check(built: Built, P: np.ndarray) -> np.ndarray:
+    """Vectorised boundary test: per piece, are all its pattern points and flap corners inside
+    its stock outline?  → bool (pieces,).  Exact for convex outlines; :func:`residuals`
+    makes the exact polygon test."""
+    q, r = check_points(built, P)
     ok = np.ones(len(built.piece_points), dtype=bool)
-    bad = ~built.check_regions.contains(P[pts, :2], pc)
-    ok[np.unique(pc[bad])] = False
-    if len(ia):
-        a = P[ia, :2]
-        b = P[ib, :2]
-        t = b - a
-        L = np.maximum(np.linalg.norm(t, axis=1), 1e-300)
-        t = t / L[:, None]
-        n = np.stack([-t[:, 1], t[:, 0]], axis=1) * sd[:, None]
-        c = np.minimum(FLAP_CHAMFER * w, 0.45 * L)[:, None]
-        for corner in (a + w[:, None] * n + c * t, b + w[:, None] * n - c * t):
-            badf = ~built.check_regions.contains(corner, owner)
-            ok[np.unique(owner[badf])] = False
+    ok[np.unique(r[~built.check_regions.contains(q, r)])] = False
     return ok
+
+
+def outside_distance(built: Built, P: np.ndarray, pieces: list[int]) -> float:
+    """Largest distance (m) by which a pattern point or flap corner of ``pieces`` lies
+    outside its stock outline (the vertex test's points, :func:`check_points`)."""
+    q, r = check_points(built, P)
+    sel = np.isin(r, pieces)
+    q, r = q[sel], r[sel]
+    bad = ~built.check_regions.contains(q, r)
+    if not bad.any():
+        return 0.0
+    return float(built.check_regions.closest_boundary(q[bad], r[bad])[1].max())
 
 
 def concave_pieces(built: Built) -> np.ndarray:

@@ -23,8 +23,8 @@ import numpy as np
 from twin.design.formfind.dynamic_relaxation import DynamicRelaxationSolver
 from twin.design.formfind.model import Built, FormModel, build
 from twin.design.formfind.projective import ProjectiveSolver, SolveResult, StopRule
-from twin.design.formfind.residuals import (FLAP_CHAMFER, concave_pieces, exact_violations, face_groups, fast_check,
-                                            planarity, residuals)
+from twin.design.formfind.residuals import (concave_pieces, exact_violations, face_groups, fast_check,
+                                            outside_distance, planarity, residuals)
 from twin.design.formfind.system import GoalSystem
 from twin.errors import FormFindingError
 
@@ -215,31 +215,6 @@ class StallWatch:
         d = [x for _, x in win]
         self.stalled = min(d[w // 2:]) >= self.ratio * min(d[: w // 2])
         return self.stalled
-
-
-def outside_distance(built: Built, P: np.ndarray, pieces: list[int]) -> float:
-    """Largest distance (m) by which a pattern point or flap corner of ``pieces`` lies
-    outside its stock outline (the vertex test's points)."""
-    if getattr(built, "_fast_idx", None) is None:
-        fast_check(built, P)  # gathers the points and flap corners per piece once
-    pts, pc, ia, ib, w, sd, owner = built._fast_idx
-    sel = np.isin(pc, pieces)
-    q, r = [P[pts[sel], :2]], [pc[sel]]
-    fs = np.isin(owner, pieces)
-    if fs.any():
-        a, b = P[ia[fs], :2], P[ib[fs], :2]
-        t = b - a
-        L = np.maximum(np.linalg.norm(t, axis=1), 1e-300)
-        t = t / L[:, None]
-        n = np.stack([-t[:, 1], t[:, 0]], axis=1) * sd[fs, None]
-        c = np.minimum(FLAP_CHAMFER * w[fs], 0.45 * L)[:, None]
-        q += [a + w[fs, None] * n + c * t, b + w[fs, None] * n - c * t]
-        r += [owner[fs], owner[fs]]
-    q, r = np.concatenate(q), np.concatenate(r)
-    bad = ~built.check_regions.contains(q, r)
-    if not bad.any():
-        return 0.0
-    return float(built.check_regions.closest_boundary(q[bad], r[bad])[1].max())
 
 
 def _strengthen(built: Built, system: GoalSystem, pieces: set[int], sheet: bool = False) -> None:
