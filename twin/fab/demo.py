@@ -112,8 +112,8 @@ def run(ctx) -> None:
     out = Path(ctx.out) / "fab"
     out.mkdir(parents=True, exist_ok=True)
     stock = db = None
-    sel = (ctx.state.get("selection") or {}).get("dir") or \
-        ((ctx.state.get("design") or {}).get("canopy") or {}).get("dir")
+    design_dir = ((ctx.state.get("design") or {}).get("canopy") or {}).get("dir")
+    sel = (ctx.state.get("selection") or {}).get("dir") or design_dir
     try:
         import twin.design.formfind.solve  # noqa: F401  (the design engine)
         import twin.records.formfind  # noqa: F401
@@ -138,22 +138,22 @@ def run(ctx) -> None:
     if sel:
         from twin.errors import FabricationError
 
-        fallback = ((ctx.state.get("design") or {}).get("canopy") or {}).get("dir")
-        try:
-            d, ff, layout = find_solution(sel)
+        def plan_of(path, db):
+            d, ff, layout = find_solution(path)
             sources = load_sources(ff, layout, stock, db, read_meshgraph(d))
-            plan, bolts = build_plan(ff, sources, layout_order(layout), source=str(d), table=table)
+            return ff, *build_plan(ff, sources, layout_order(layout), source=str(d), table=table)
+
+        try:
+            ff, plan, bolts = plan_of(sel, db)
         except FabricationError as exc:
-            if src_label != "selection" or not fallback:
+            if src_label != "selection" or not design_dir or Path(sel) == Path(design_dir):
                 raise
             # the selection cannot be made: say why, and plan the design stage's canopy so the
             # stages after this one still run (the failure is in the results, not hidden)
             note = f"the selected solution cannot be fabricated ({exc}); planned the design stage's canopy instead"
             ctx.log(f"fab: {note}")
             src_label = "design"
-            d, ff, layout = find_solution(fallback)
-            sources = load_sources(ff, layout, stock, None, read_meshgraph(d))
-            plan, bolts = build_plan(ff, sources, layout_order(layout), source=str(d), table=table)
+            ff, plan, bolts = plan_of(design_dir, None)
         title = f"Cut list — {ff.scene or src_label}"
     else:
         src_label, ff, bolts = "hand-made", None, []
