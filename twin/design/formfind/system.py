@@ -140,9 +140,10 @@ class GoalSystem:
     def energy(self, P: np.ndarray, p: np.ndarray, b: np.ndarray | None = None) -> float:
         """``sum w ||A S P - p||^2`` (m^2 · weight), plus the goals' own energy offsets where
         ``p`` is what :meth:`project` returned last."""
-        if b is None:
-            b = self.rhs(p)
-        KP = self.K @ P
+        return self._energy(P, p, self.rhs(p) if b is None else b, self.K @ P)
+
+    def _energy(self, P: np.ndarray, p: np.ndarray, b: np.ndarray, KP: np.ndarray) -> float:
+        """The energy from ``b = G p`` and ``K P`` already at hand."""
         return float(np.einsum("nd,nd->", P, KP) - 2.0 * np.einsum("nd,nd->", P, b)
                      + np.einsum("m,md,md->", self.wrow, p, p)) + self._offset_of(p)
 
@@ -152,9 +153,7 @@ class GoalSystem:
         p = self.project(P)
         b = self.G @ p
         KP = self.K @ P
-        E = float(np.einsum("nd,nd->", P, KP) - 2.0 * np.einsum("nd,nd->", P, b)
-                  + np.einsum("m,md,md->", self.wrow, p, p)) + self._offset_of(p)
-        return p, b, KP, E
+        return p, b, KP, self._energy(P, p, b, KP)
 
     def move_of(self, KP: np.ndarray, b: np.ndarray) -> np.ndarray:
         """:meth:`move` from a known ``K P``."""
