@@ -8,6 +8,8 @@ from twin.design.fe import ShellModel, mitc4, solve
 from twin.design.fe.mesh import corrugated_arch, extrude_section, grid
 from twin.design.structure import build_shell
 
+from fe_cases import clamped_at_x0, section_inertia, tip_load
+
 E, NU, T, RHO, FY = 200e9, 0.3, 0.002, 7850.0, 250e6
 DKGQ = dict(bending="dkq", membrane="gq12")
 
@@ -23,17 +25,9 @@ def _rel(a, b):
     return np.abs(a - b).max() / np.abs(b).max()
 
 
-def _section_inertia(sec, t):
-    segs = list(zip(sec[:-1], sec[1:]))
-    lengths = [np.linalg.norm(b - a) for a, b in segs]
-    zc = sum(l * (a[1] + b[1]) / 2 for l, (a, b) in zip(lengths, segs)) / sum(lengths)
-    return sum(t * l * (b[1] - a[1]) ** 2 / 12 + t * l * ((a[1] + b[1]) / 2 - zc) ** 2 for l, (a, b) in zip(lengths, segs))
-
-
 def test_matches_opensees_shelldkgq_on_a_distorted_plate_in_and_out_of_plane(distorted_plate):
     nodes, quads = distorted_plate
-    fixed = np.zeros((len(nodes), 6), bool)
-    fixed[nodes[:, 0] < 1e-9] = True
+    fixed = clamped_at_x0(nodes)
     loads = np.zeros((len(nodes), 6))
     tip = nodes[:, 0] > 1 - 1e-9
     loads[tip] = [50.0, 100.0, -3.0, 0.0, 0.0, 2.0]  # in-plane shear and tension, out-of-plane, drilling moment
@@ -69,26 +63,18 @@ def test_folded_channel_against_its_section_beam_value_and_opensees():
     sec = np.array([[0.0, 0.05], [0.0, 0.0], [0.06, 0.0], [0.06, 0.05]])
     L, P = 1.0, 10.0
     nodes, quads = extrude_section(sec, L, 40, 4)
-    fixed = np.zeros((len(nodes), 6), bool)
-    fixed[nodes[:, 0] < 1e-9] = True
-    loads = np.zeros((len(nodes), 6))
-    tip = np.flatnonzero(np.abs(nodes[:, 0] - L) < 1e-9)
-    loads[tip, 2] = -P / len(tip)
-    m = ShellModel(nodes, quads, E, NU, T, RHO, FY, fixed, loads, self_weight=False, **DKGQ)
+    loads, tip = tip_load(nodes, L, P)
+    m = ShellModel(nodes, quads, E, NU, T, RHO, FY, clamped_at_x0(nodes), loads, self_weight=False, **DKGQ)
     u = solve(m).displacements
-    assert u[tip, 2].mean() == pytest.approx(-P * L**3 / (3 * E * _section_inertia(sec, T)), rel=0.03)
+    assert u[tip, 2].mean() == pytest.approx(-P * L**3 / (3 * E * section_inertia(sec, T)), rel=0.03)
     assert _rel(u, _opensees(m)) < 1e-6
 
 
 def test_cantilever_plate_against_beam_theory():
     L, b, P = 1.0, 0.1, 10.0
     nodes, quads = grid(L, b, 20, 2)
-    fixed = np.zeros((len(nodes), 6), bool)
-    fixed[nodes[:, 0] < 1e-9] = True
-    loads = np.zeros((len(nodes), 6))
-    tip = np.flatnonzero(np.abs(nodes[:, 0] - L) < 1e-9)
-    loads[tip, 2] = -P / len(tip)
-    sol = solve(ShellModel(nodes, quads, E, NU, T, RHO, FY, fixed, loads, self_weight=False, **DKGQ))
+    loads, tip = tip_load(nodes, L, P)
+    sol = solve(ShellModel(nodes, quads, E, NU, T, RHO, FY, clamped_at_x0(nodes), loads, self_weight=False, **DKGQ))
     assert sol.displacements[tip, 2].mean() == pytest.approx(-P * L**3 / (3 * E * b * T**3 / 12), rel=0.02)
 
 
@@ -153,8 +139,7 @@ def test_gq12_bends_in_plane_better_than_qm6_on_coarse_meshes():
         nodes, quads = grid(L, h, nx, ny)
         inner = (nodes[:, 0] > 1e-9) & (nodes[:, 0] < L - 1e-9)
         nodes[inner, 0] += np.where(nodes[inner, 1] > h / 2, 1, -1) * skew * L / nx
-        fixed = np.zeros((len(nodes), 6), bool)
-        fixed[nodes[:, 0] < 1e-9] = True
+        fixed = clamped_at_x0(nodes)
         fixed[:, 2:5] = True
         loads = np.zeros((len(nodes), 6))
         tip = np.flatnonzero(np.abs(nodes[:, 0] - L) < 1e-9)

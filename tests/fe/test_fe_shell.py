@@ -8,40 +8,16 @@ from twin.design.fe import mitc4
 from twin.design.fe.mesh import corrugated_arch, extrude_section, grid, refine_quads
 from twin.errors import EvaluationError
 
+from fe_cases import clamped_at_x0, section_inertia, tip_load
+
 E, NU, T, RHO, FY = 200e9, 0.3, 0.002, 7850.0, 250e6
-
-
-def _clamped_at_x0(nodes):
-    fixed = np.zeros((len(nodes), 6), bool)
-    fixed[nodes[:, 0] < 1e-9] = True
-    return fixed
-
-
-def _tip_load(nodes, x, P):
-    loads = np.zeros((len(nodes), 6))
-    tip = np.flatnonzero(np.abs(nodes[:, 0] - x) < 1e-9)
-    loads[tip, 2] = -P / len(tip)
-    return loads, tip
-
-
-def _section_inertia(sec, t):
-    """Second moment of area (m^4) of a thin folded section about its horizontal centroid axis."""
-    segs = list(zip(sec[:-1], sec[1:]))
-    lengths = [np.linalg.norm(b - a) for a, b in segs]
-    zc = sum(l * (a[1] + b[1]) / 2 for l, (a, b) in zip(lengths, segs)) / sum(lengths)
-    inertia = 0.0
-    for l, (a, b) in zip(lengths, segs):
-        dz = b[1] - a[1]
-        zm = (a[1] + b[1]) / 2
-        inertia += t * l * dz**2 / 12 + t * l * (zm - zc) ** 2 + t**3 * l * (1 - (dz / l) ** 2) / 12
-    return inertia
 
 
 def test_flat_cantilever_plate_matches_beam_theory():
     L, b, P = 1.0, 0.1, 10.0
     nodes, quads = grid(L, b, 40, 4)
-    loads, tip = _tip_load(nodes, L, P)
-    model = ShellModel(nodes, quads, E, NU, T, RHO, FY, _clamped_at_x0(nodes), loads, self_weight=False)
+    loads, tip = tip_load(nodes, L, P)
+    model = ShellModel(nodes, quads, E, NU, T, RHO, FY, clamped_at_x0(nodes), loads, self_weight=False)
     sol = solve(model)
     beam = P * L**3 / (3 * E * b * T**3 / 12)
     assert sol.displacements[tip, 2].mean() == pytest.approx(-beam, rel=0.02)
@@ -51,10 +27,10 @@ def test_folded_channel_matches_its_section_beam_value():
     sec = np.array([[0.0, 0.05], [0.0, 0.0], [0.06, 0.0], [0.06, 0.05]])  # a U channel
     L, P = 1.0, 10.0
     nodes, quads = extrude_section(sec, L, 80, 8)
-    loads, tip = _tip_load(nodes, L, P)
-    model = ShellModel(nodes, quads, E, NU, T, RHO, FY, _clamped_at_x0(nodes), loads, self_weight=False)
+    loads, tip = tip_load(nodes, L, P)
+    model = ShellModel(nodes, quads, E, NU, T, RHO, FY, clamped_at_x0(nodes), loads, self_weight=False)
     sol = solve(model)
-    beam = P * L**3 / (3 * E * _section_inertia(sec, T))
+    beam = P * L**3 / (3 * E * section_inertia(sec, T))
     assert sol.displacements[tip, 2].mean() == pytest.approx(-beam, rel=0.03)
     # the fold makes the channel about (h/t)^2-times stiffer than the flat sheet it is folded from
     flat = P * L**3 / (3 * E * 0.16 * T**3 / 12)
@@ -63,7 +39,7 @@ def test_folded_channel_matches_its_section_beam_value():
 
 def test_reactions_balance_loads_and_mass_is_exact():
     nodes, quads = grid(0.5, 0.3, 6, 4)
-    model = ShellModel(nodes, quads, E, NU, T, RHO, FY, _clamped_at_x0(nodes), area_load_z=np.full(len(quads), 500.0))
+    model = ShellModel(nodes, quads, E, NU, T, RHO, FY, clamped_at_x0(nodes), area_load_z=np.full(len(quads), 500.0))
     sol = solve(model)
     assert sol.mass == pytest.approx(0.5 * 0.3 * T * RHO)
     np.testing.assert_allclose(sol.reactions[:, :3].sum(axis=0), -sol.load_total, atol=1e-8)
@@ -117,7 +93,7 @@ def test_incompatible_modes_remove_the_membrane_locking_of_in_plane_bending():
     ratios = {}
     for nx, ny in ((4, 1), (40, 8)):
         nodes, quads = grid(L, h, nx, ny)
-        fixed = _clamped_at_x0(nodes)
+        fixed = clamped_at_x0(nodes)
         fixed[:, 2:5] = True  # plane stress
         loads = np.zeros((len(nodes), 6))
         tip = np.flatnonzero(np.abs(nodes[:, 0] - L) < 1e-9)
@@ -197,8 +173,7 @@ def test_dkq_matches_opensees_shelldkgq_on_a_distorted_plate(distorted_plate):
     from twin.design.fe.opensees import solve_opensees
 
     nodes, quads = distorted_plate
-    fixed = np.zeros((len(nodes), 6), bool)
-    fixed[nodes[:, 0] < 1e-9] = True
+    fixed = clamped_at_x0(nodes)
     fixed[nodes[:, 1] < 1e-9, 2] = True
     m = ShellModel(nodes, quads, E, NU, T, RHO, FY, fixed, self_weight=False,
                    area_load_z=np.full(len(quads), 500.0), bending="dkq")
@@ -210,16 +185,16 @@ def test_dkq_matches_opensees_shelldkgq_on_a_distorted_plate(distorted_plate):
 def test_dkq_cantilever_plate_and_folded_channel_against_beam_theory():
     L, b, P = 1.0, 0.1, 10.0
     nodes, quads = grid(L, b, 20, 2)
-    loads, tip = _tip_load(nodes, L, P)
-    sol = solve(ShellModel(nodes, quads, E, NU, T, RHO, FY, _clamped_at_x0(nodes), loads, self_weight=False,
+    loads, tip = tip_load(nodes, L, P)
+    sol = solve(ShellModel(nodes, quads, E, NU, T, RHO, FY, clamped_at_x0(nodes), loads, self_weight=False,
                            bending="dkq"))
     assert sol.displacements[tip, 2].mean() == pytest.approx(-P * L**3 / (3 * E * b * T**3 / 12), rel=0.02)
     sec = np.array([[0.0, 0.05], [0.0, 0.0], [0.06, 0.0], [0.06, 0.05]])
     nodes, quads = extrude_section(sec, L, 40, 4)
-    loads, tip = _tip_load(nodes, L, P)
-    sol = solve(ShellModel(nodes, quads, E, NU, T, RHO, FY, _clamped_at_x0(nodes), loads, self_weight=False,
+    loads, tip = tip_load(nodes, L, P)
+    sol = solve(ShellModel(nodes, quads, E, NU, T, RHO, FY, clamped_at_x0(nodes), loads, self_weight=False,
                            bending="dkq", incompatible=True))
-    assert sol.displacements[tip, 2].mean() == pytest.approx(-P * L**3 / (3 * E * _section_inertia(sec, T)), rel=0.03)
+    assert sol.displacements[tip, 2].mean() == pytest.approx(-P * L**3 / (3 * E * section_inertia(sec, T)), rel=0.03)
 
 
 @pytest.mark.parametrize("incompatible", [False, True])

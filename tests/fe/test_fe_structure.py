@@ -9,6 +9,8 @@ from twin.design.fe.model import solve_cases
 from twin.design.structure import BoltJoint, analyse, build_shell
 from twin.records.design import Loads
 
+from fe_cases import clamped_at_x0
+
 
 def folded_plate_faces(n_pieces: int, length=1.2, nx=6):
     """A V-folded cantilever plate (x along the span) cut into n_pieces along x; vertices
@@ -23,8 +25,7 @@ def folded_plate_faces(n_pieces: int, length=1.2, nx=6):
 
 def test_load_cases_share_one_factorisation_and_superpose():
     nodes, quads = extrude_section(np.array([[0.0, 0.0], [0.05, 0.04], [0.1, 0.0]]), 1.0, 10, 2)
-    fixed = np.zeros((len(nodes), 6), bool)
-    fixed[nodes[:, 0] < 1e-9] = True
+    fixed = clamped_at_x0(nodes)
     m = ShellModel(nodes, quads, 70e9, 0.33, 0.001, 2680, 193e6, fixed)
     q = np.full(len(quads), 400.0)
     cases = solve_cases(m, {"sw": {}, "snow_only": {"area_load_z": q}, "both": {"area_load_z": q}},
