@@ -335,9 +335,9 @@ class ProjectiveSolver:
         t0 = time.perf_counter()
         F = s.free
         x = np.array(P0, dtype=float, copy=True)
-        p = s.project(x)
+        p, off = s.project_energy(x)
         b = s.rhs(p)
-        E = s.energy(x, p, b)
+        E = s.energy(x, p, b, off)
         mv = float(np.abs(s.move(x, b)).max()) if F.size else 0.0
         hist = [(0, E, mv)]
         energies = [E]
@@ -369,14 +369,14 @@ class ProjectiveSolver:
                 except np.linalg.LinAlgError:
                     cand = g
             g_prev, f_prev = gf, f
-            pc = s.project(cand)
+            pc, oc = s.project_energy(cand)
             bc = s.rhs(pc)
-            Ec = s.energy(cand, pc, bc)
+            Ec = s.energy(cand, pc, bc, oc)
             if cand is not g and not (Ec <= E):  # safeguard: fall back to the plain step
                 cand = g
-                pc = s.project(cand)
+                pc, oc = s.project_energy(cand)
                 bc = s.rhs(pc)
-                Ec = s.energy(cand, pc, bc)
+                Ec = s.energy(cand, pc, bc, oc)
                 dG.clear()
                 dF.clear()
                 g_prev = f_prev = None

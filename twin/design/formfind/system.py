@@ -113,47 +113,43 @@ class GoalSystem:
         return K[F][:, F].tocsc()
 
     # ------------------------------------------------------------------ evaluation
-    def project(self, P: np.ndarray) -> np.ndarray:
-        """All projections stacked, shape ``(M, 3)``.
-
-        The groups' energy offsets (:meth:`GoalGroup.project_energy`) are kept with the
-        returned array: :meth:`energy` of that very array adds them."""
+    def project_energy(self, P: np.ndarray) -> tuple[np.ndarray, float]:
+        """All projections stacked, shape ``(M, 3)``, and the sum of the groups' energy
+        offsets (:meth:`GoalGroup.project_energy`; 0 where every projection is a closest point)."""
         if not self.groups:
-            return np.zeros((0, 3))
+            return np.zeros((0, 3)), 0.0
         parts, off = [], 0.0
         for g in self.groups:
             q, o = g.project_energy(P)
             parts.append(q.reshape(-1, 3))
             off += o
-        p = np.concatenate(parts, axis=0)
-        self._offset = (p, off)
-        return p
+        return np.concatenate(parts, axis=0), off
 
-    def _offset_of(self, p: np.ndarray) -> float:
-        last = getattr(self, "_offset", None)
-        return last[1] if last is not None and last[0] is p else 0.0
+    def project(self, P: np.ndarray) -> np.ndarray:
+        """All projections stacked, shape ``(M, 3)`` (:meth:`project_energy` without the offsets)."""
+        return self.project_energy(P)[0]
 
     def rhs(self, p: np.ndarray) -> np.ndarray:
         """``b = G p``, shape ``(N, 3)``."""
         return self.G @ p
 
-    def energy(self, P: np.ndarray, p: np.ndarray, b: np.ndarray | None = None) -> float:
-        """``sum w ||A S P - p||^2`` (m^2 · weight), plus the goals' own energy offsets where
-        ``p`` is what :meth:`project` returned last."""
-        return self._energy(P, p, self.rhs(p) if b is None else b, self.K @ P)
+    def energy(self, P: np.ndarray, p: np.ndarray, b: np.ndarray | None = None, offset: float = 0.0) -> float:
+        """``sum w ||A S P - p||^2`` (m^2 · weight) plus ``offset``, the goals' own energy
+        offsets that :meth:`project_energy` returned with ``p``."""
+        return self._energy(P, p, self.rhs(p) if b is None else b, self.K @ P, offset)
 
-    def _energy(self, P: np.ndarray, p: np.ndarray, b: np.ndarray, KP: np.ndarray) -> float:
+    def _energy(self, P: np.ndarray, p: np.ndarray, b: np.ndarray, KP: np.ndarray, offset: float) -> float:
         """The energy from ``b = G p`` and ``K P`` already at hand."""
         return float(np.einsum("nd,nd->", P, KP) - 2.0 * np.einsum("nd,nd->", P, b)
-                     + np.einsum("m,md,md->", self.wrow, p, p)) + self._offset_of(p)
+                     + np.einsum("m,md,md->", self.wrow, p, p)) + offset
 
     def state(self, P: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
         """Projections ``p`` (M, 3), ``b = G p`` (N, 3), ``K P`` (N, 3) and the energy at ``P``:
         what both solvers need per iteration, with one product by ``K``."""
-        p = self.project(P)
+        p, off = self.project_energy(P)
         b = self.G @ p
         KP = self.K @ P
-        return p, b, KP, self._energy(P, p, b, KP)
+        return p, b, KP, self._energy(P, p, b, KP, off)
 
     def move_of(self, KP: np.ndarray, b: np.ndarray) -> np.ndarray:
         """:meth:`move` from a known ``K P``."""
