@@ -183,15 +183,22 @@ class FlapInside(GoalGroup):
         self.width = np.broadcast_to(np.asarray(self.width, dtype=float), (self.size,)).copy()
         self.side = np.broadcast_to(np.asarray(self.side, dtype=float), (self.size,)).copy()
 
-    def corners(self, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The flap's two outer corners (near ``a``, near ``b``), each (g, 2)."""
+    def frame(self, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, ...]:
+        """The flaps' edge frames: unit direction ``t`` and flap-side normal ``n`` (g, 2),
+        edge length ``L``, chamfer ``c`` and its derivative ``d c / d L`` (g,)."""
         t = b - a
         L = np.maximum(np.linalg.norm(t, axis=1), 1e-300)
         t = t / L[:, None]
         n = np.stack([-t[:, 1], t[:, 0]], axis=1) * self.side[:, None]
-        c = np.minimum(self.width, 0.45 * L)[:, None]
+        c = np.minimum(self.width, 0.45 * L)
+        cp = np.where(0.45 * L < self.width, 0.45, 0.0)
+        return t, n, L, c, cp
+
+    def corners(self, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The flap's two outer corners (near ``a``, near ``b``), each (g, 2)."""
+        t, n, _, c, _ = self.frame(a, b)
         d = self.width[:, None]
-        return a + d * n + c * t, b + d * n - c * t
+        return a + d * n + c[:, None] * t, b + d * n - c[:, None] * t
 
     def project(self, P: np.ndarray) -> np.ndarray:
         return self.project_energy(P)[0]
@@ -220,14 +227,10 @@ class FlapInside(GoalGroup):
         if not r2.any() and not p2.any():
             return out, 0.0
         # corner Jacobians: t = (b - a) / L, n = s R t; d t / d b = (I - t t^T) / L
-        t = b - a
-        L = np.maximum(np.linalg.norm(t, axis=1), 1e-300)
-        t = t / L[:, None]
+        t, _, L, c, cp = self.frame(a, b)
         Pt = np.eye(2) - t[:, :, None] * t[:, None, :]
         Rm = np.array([[0.0, -1.0], [1.0, 0.0]])
         d = self.width
-        c = np.minimum(d, 0.45 * L)
-        cp = np.where(0.45 * L < d, 0.45, 0.0)  # d c / d L
         sR = self.side[:, None, None] * Rm
         I2 = np.eye(2)
         tt = t[:, :, None] * t[:, None, :]
@@ -253,14 +256,9 @@ class FlapInside(GoalGroup):
         nr = self.regions.n_reflex[reg]
         if not nr.any():
             return ga, gb, p2
-        t = b - a
-        L = np.maximum(np.linalg.norm(t, axis=1), 1e-300)
-        t = t / L[:, None]
+        t, n, L, c, cp = self.frame(a, b)
         s = self.side
-        n = np.stack([-t[:, 1], t[:, 0]], axis=1) * s[:, None]
         d = self.width
-        c = np.minimum(d, 0.45 * L)
-        cp = np.where(0.45 * L < d, 0.45, 0.0)  # d c / d L
         rho = np.sqrt(c * c + d * d)
         for k in range(int(nr.max())):
             v = self.regions.reflex[reg, k] - a
