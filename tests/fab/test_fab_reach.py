@@ -93,8 +93,10 @@ def test_grip_far_from_the_fold_is_laid_on_the_die_by_hand():
 
 def _sheet(pid, L, W, t, metal="galvanized_steel"):
     cut = ((0.0, 0.0), (L, 0.0), (L, W), (0.0, W))
+    # the bolt row along an edge the fold does not cross (a row along the bottom edge put a hole
+    # on the fold line at L/2, in its bend zone: refused by plan_piece)
     return plan_piece(pid, metal, t, cut, [(((L / 2, 0.0), (L / 2, W)), "valley", math.radians(8))],
-                      joint_edges=(((0.0, 0.0), (L, 0.0)),))
+                      joint_edges=(((0.0, W), (0.0, 0.0)),))
 
 
 def test_piece_too_heavy_for_the_cup_is_laid_on_the_die_by_the_operator():
