@@ -292,12 +292,13 @@ def _trim(chain: list[Pt], p0: Pt, u: Pt, n: Pt, sig: float, h: float, t0: float
         leaves through (``t0``/``t1``), if any."""
         (sa, ta), (sb, tb) = st(a), st(b)
         best, end = 1.0, None
-        for lo, hi, va, vb, tag in ((-1e-12, h, sa, sb, None), (t0, t1, ta, tb, "t")):
-            for lev in (lo, hi):
-                if (vb - lev) * (va - lev) < 0 or (vb == lev and va != lev):
-                    lam = (lev - va) / (vb - va)
-                    if lam < best:
-                        best, end = lam, (lev if tag else None)
+        for va, vb, lo, hi, ends in ((sa, sb, 0.0, h, None), (ta, tb, t0, t1, (t0, t1))):
+            for lev, bad, e in ((lo, vb < lo - 1e-12, ends and ends[0]), (hi, vb > hi + 1e-12 if ends else vb >= hi,
+                                                                           ends and ends[1])):
+                if bad:
+                    lam = 0.0 if vb == va else min(1.0, max(0.0, (lev - va) / (vb - va)))
+                    if lam < best or (lam == best and end is None and ends):
+                        best, end = lam, (e if ends else None)
         q = (a[0] + best * (b[0] - a[0]), a[1] + best * (b[1] - a[1]))
         return q, end
 
