@@ -176,7 +176,7 @@ def test_piece_fab_leaves_to_the_operator_is_not_gripped_and_a_carried_one_drops
     L, W, t = 1.1, 0.48, 0.0008
     cut = ((0.0, 0.0), (L, 0.0), (L, W), (0.0, W))
     p = plan_piece("HEAVY", "galvanized_steel", t, cut, [(((L / 2, 0.0), (L / 2, W)), "valley", math.radians(8))],
-                   joint_edges=(((0.0, 0.0), (L, 0.0)),))
+                   joint_edges=(((0.0, W), (0.0, 0.0)),))  # the bolt row off the fold (a hole on it is refused)
     mp = motion_plan_for_piece(p, get_material("galvanized_steel").density)
     assert mp.handling == "operator"
     by_hand = dataclasses.replace(p, handling=mp.handling, handling_reason=mp.handling_reason)
