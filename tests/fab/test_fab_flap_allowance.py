@@ -1,4 +1,4 @@
-"""The bend allowance on joint flaps (twin.fab.piece.flat_pattern by region, and the bend-zone
+"""The bend allowance on joint flaps (twin.fab.flat.flat_pattern by region, and the bend-zone
 checks of plan_piece): a short fold along part of the outline moves only its flap, the body
 beside it keeps its place; a fold across the piece removes the strip as before."""
 
@@ -11,7 +11,8 @@ from shapely.geometry import Point, Polygon
 
 from twin.errors import FabricationError
 from twin.fab.bending import bend_allowance, k_factor
-from twin.fab.piece import flat_pattern, plan_piece
+from twin.fab.flat import flat_pattern
+from twin.fab.piece import plan_piece
 from twin.records.fab import FoldSpec
 
 T = 0.001  # 1 mm galvanized steel

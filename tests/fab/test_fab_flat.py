@@ -1,4 +1,4 @@
-"""The flat pattern corrected for the bend allowance (twin.fab.piece.flat_pattern): a worked
+"""The flat pattern corrected for the bend allowance (twin.fab.flat.flat_pattern): a worked
 example, and the bent geometry rebuilt numerically from the corrected pattern."""
 
 import math
@@ -95,7 +95,7 @@ def test_tiny_correction_keeps_a_corner_on_the_fold_line(delta):
     from shapely.geometry import Point, Polygon
 
     from twin.fab.folds import plan_fold
-    from twin.fab.piece import flat_pattern
+    from twin.fab.flat import flat_pattern
     from twin.stock.materials import get_material
 
     cut = [(0.37435, 0.07545), (0.35376, 0.08056), (0.20188, 0.10659), (0.01431, 0.13249), (0.00983, 0.11176),

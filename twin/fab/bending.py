@@ -45,7 +45,7 @@ mid-surfaces meeting on the fold line (a sharp fold), whose flat length across t
 ``2 tan(theta/2) (Ri + t/2)`` between the tangent lines; the real sheet needs the bend
 allowance there, so the flat pattern is off by ``BA - 2 tan(theta/2) (Ri + t/2)`` per fold
 (:func:`flat_correction`, negative: the real part needs less sheet); the plan applies it to
-the cut outline, fold lines and holes (:func:`twin.fab.piece.flat_pattern`).  At the target angle,
+the cut outline, fold lines and holes (:func:`twin.fab.flat.flat_pattern`).  At the target angle,
 with the loaded radius (spring-back changes the radius by well under 1 %).
 """
 

@@ -24,7 +24,7 @@ Per piece (piece frame, m):
   pieces' faces at the joint (the flap turned from its own face's plane onto the neighbour's),
   planned like any fold (``FoldSpec.joint`` names the neighbour);
 * marks, grip, fold plans: :func:`twin.fab.piece.plan_piece`, which also corrects the flat
-  pattern for the bend allowance (:func:`twin.fab.piece.flat_pattern`): cut, fold lines and
+  pattern for the bend allowance (:func:`twin.fab.flat.flat_pattern`): cut, fold lines and
   holes are drawn where they must be cut so that, bent with the real inside radius, the faces
   land on the design's; the 3D hole check above is done on the sharp-fold (design) geometry,
   which the corrected pattern reproduces after bending, and the bolts carry the corrected holes.

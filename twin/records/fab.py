@@ -157,7 +157,7 @@ class FoldSpec(Record):
         k_factor: neutral-fibre position / t (DIN 6935).
         flat_correction_m: real bend's neutral length minus the sharp-fold pattern length (m,
             <= 0); applied: the plan's cut, fold lines and holes are the corrected flat pattern
-            (each side moved toward the fold by half of it, :func:`twin.fab.piece.flat_pattern`).
+            (each side moved toward the fold by half of it, :func:`twin.fab.flat.flat_pattern`).
         joint: for the fold of an overlap flap, the neighbour piece it laps onto; else ``None``.
         die: the die of the set the fold is made on (:func:`twin.fab.folds.choose_die`); its
             opening sets the stroke, force and inside radius above.  ``None`` in plans made
