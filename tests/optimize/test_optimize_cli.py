@@ -37,6 +37,12 @@ def test_run_writes_archive_pareto_solutions_and_report(tiny_run):
     assert st["objectives"] == pytest.approx(sol["objectives"])
     html = (tiny_run / "report.html").read_text()
     assert html.count("data:image/png;base64,") >= 3 and "Pareto front" in html
+    # the front's best (up to --refine's default 8) evaluated again on their settled form
+    from twin.design.optimize.refine import DEFAULT_TOP
+
+    n = min(DEFAULT_TOP, len(par["solutions"]))
+    assert all("settled" in s for s in par["solutions"][:n]) and not any("settled" in s for s in par["solutions"][n:])
+    assert par["refined"]["refined"] == n and "deflection_mm settled" in html
 
 
 def test_show_select_and_evaluate(tiny_run, tmp_path, capsys, db_url):
@@ -59,6 +65,10 @@ def test_show_select_and_evaluate(tiny_run, tmp_path, capsys, db_url):
     # or keeps the loop's form with the reason the refinement failed
     refined = json.loads((sel / "structure.json").read_text())
     assert refined["refined"]["mode"] == "settled" or "failed" in refined["refined"]["reason"]
+    if refined["refined"]["mode"] == "settled" and shown["solutions"][0].get("settled", {}).get("objectives"):
+        # the selection's refinement and the front's are the same settled evaluation
+        assert refined["objectives"]["deflection_mm"] == pytest.approx(
+            shown["solutions"][0]["settled"]["objectives"]["deflection_mm"], rel=1e-9)
     capsys.readouterr()
     assert main(["evaluate", str(sel), "--scene", ARCH]) == 0
     ev = json.loads(capsys.readouterr().out)
@@ -73,6 +83,19 @@ def test_unknown_solution_and_foreign_archive_are_one_line_errors(tiny_run, tmp_
     (tmp_path / "bad" / "archive.sqlite").write_text("garbage")
     assert main(["design", "show", str(tmp_path / "bad")]) == 2
     assert "not a twin archive" in capsys.readouterr().err
+
+
+def test_show_prints_the_settled_column(tiny_run, capsys):
+    assert main(["design", "show", str(tiny_run)]) == 0
+    text = capsys.readouterr().out
+    assert "deflection_mm settled" in text and "off the settled one by a median" in text
+
+
+def test_bad_refine_count_is_a_one_line_error(tmp_path, capsys):
+    rc = main(["design", "run", "--scene", ARCH, "--pop", "4", "--gen", "1", "--refine", "-1", "--out", str(tmp_path / "r")])
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--refine -1" in err and not (tmp_path / "r").exists()
 
 
 def test_bad_preference_names_the_objectives(tmp_path, capsys):

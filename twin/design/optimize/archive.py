@@ -28,7 +28,7 @@ import numpy as np
 
 from twin.errors import EvaluationError
 
-__all__ = ["ARCHIVE_SCHEMA", "Archive", "Candidate", "genome_hash"]
+__all__ = ["ARCHIVE_SCHEMA", "Archive", "Candidate", "genome_hash", "solution_id"]
 
 ARCHIVE_SCHEMA = "twin.archive/1"
 
@@ -66,6 +66,11 @@ class Candidate:
     gen: int = -1
     idx: int = -1
     id: int | None = None
+
+
+def solution_id(c: Candidate) -> str:
+    """A candidate's name in reports and commands (``c0042``: its archive row id)."""
+    return f"c{c.id:04d}"
 
 
 class Archive:

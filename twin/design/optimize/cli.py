@@ -10,6 +10,13 @@ from pathlib import Path
 __all__ = ["register"]
 
 
+def _check_refine(args) -> None:
+    from twin.errors import ConfigError
+
+    if args.refine is not None and args.refine < 0:
+        raise ConfigError(f"--refine {args.refine}: expected a count of solutions (0: off, default 8)")
+
+
 def _kv(text: str | None, what: str) -> dict[str, float]:
     from twin.errors import ConfigError
 
@@ -51,19 +58,26 @@ def _preferences(args, objectives) -> "object":
 
 
 def _progress(total: int):
+    bar, _ = _bar(total, "generations", "gen")
+
+    def cb(gen, n_gen, n_eval):
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix(evaluated=n_eval)
+
+    return bar, cb
+
+
+def _bar(total: int, desc: str, unit: str):
+    """A progress bar on a terminal (``(None, no-op)`` when piped) and its ``(done, total)`` callback."""
     from twin.progress import quiet
 
     if quiet():
         return None, lambda *a: None
     from tqdm import tqdm
 
-    bar = tqdm(total=total, desc="generations", unit="gen", leave=False)
-
-    def cb(gen, n_gen, n_eval):
-        bar.update(1)
-        bar.set_postfix(evaluated=n_eval)
-
-    return bar, cb
+    bar = tqdm(total=total, desc=desc, unit=unit, leave=False)
+    return bar, lambda done, tot: bar.update(1)
 
 
 def _evaluator_from(run: Path):
@@ -81,13 +95,27 @@ def _evaluator_from(run: Path):
     return a, DesignEvaluator(**conf)
 
 
-def _finish(run: Path, archive, prefs=None) -> None:
+def _finish(run: Path, archive, evaluator, prefs=None, refine: int | None = None) -> None:
+    """Refine the front's best ``refine`` (default :data:`~twin.design.optimize.refine.DEFAULT_TOP`)
+    on their settled form (unless the loop ran settled), write the report, print the summary line."""
+    from twin.design.optimize.driver import pareto
+    from twin.design.optimize.refine import DEFAULT_TOP, refine_front
     from twin.design.optimize.report import write_report
 
-    write_report(run, archive, preferences=prefs)
+    refine = DEFAULT_TOP if refine is None else refine
+    ranked = pareto(archive, preferences=prefs)
+    if refine > 0 and evaluator.formfind != "settled" and ranked:
+        bar, cb = _bar(min(refine, len(ranked)), "settled forms", "solution")
+        try:
+            refine_front(run, archive, evaluator, ranked, top=refine, progress=cb)
+        finally:
+            if bar is not None:
+                bar.close()
+    write_report(run, archive, preferences=prefs, ranked=ranked)
     par = json.loads((run / "pareto.json").read_text())
     print(json.dumps({"run": str(run), "evaluated": par["evaluated"], "feasible": par["feasible"],
-                      "front": len(par["solutions"]), "report": str(run / "report.html")}))
+                      "front": len(par["solutions"]), "report": str(run / "report.html"),
+                      **({"refined": par["refined"]} if "refined" in par else {})}))
 
 
 def _cmd_run(args) -> int:
@@ -98,6 +126,7 @@ def _cmd_run(args) -> int:
     from twin.errors import ConfigError
 
     load_scene(args.scene)  # validate before anything is written
+    _check_refine(args)
     if args.pop < 4 or args.gen < 1:
         raise ConfigError(f"--pop {args.pop} / --gen {args.gen}: need a population of at least 4 and 1 generation")
     out = Path(args.out)
@@ -116,13 +145,14 @@ def _cmd_run(args) -> int:
     finally:
         if bar is not None:
             bar.close()
-    _finish(out, a, prefs)
+    _finish(out, a, ev, prefs, args.refine)
     return 0
 
 
 def _cmd_resume(args) -> int:
     from twin.design.optimize.driver import run
 
+    _check_refine(args)
     out = Path(args.run)
     a, ev = _evaluator_from(out)
     phases = a.get_meta("phases", [])
@@ -136,7 +166,7 @@ def _cmd_resume(args) -> int:
     finally:
         if bar is not None:
             bar.close()
-    _finish(out, a, prefs if prefs.active() else None)
+    _finish(out, a, ev, prefs if prefs.active() else None, args.refine)
     return 0
 
 
@@ -152,9 +182,17 @@ def _cmd_show(args) -> int:
         return 0
     names = par["objectives"]
     print(f"{out}: {par['evaluated']} evaluated, {par['feasible']} feasible, {len(par['solutions'])} on the front")
-    print("rank  id     " + "  ".join(f"{n:>14}" for n in names))
+    first = names[0]
+    print("rank  id     " + "  ".join(f"{n:>14}" for n in names) + f"  {first + ' settled':>22}")
     for s in sols:
-        print(f"{s['rank']:>4}  {s['id']}  " + "  ".join(f"{s['objectives'][n]:>14.4g}" for n in names))
+        st = s.get("settled") or {}
+        v = (st.get("objectives") or {}).get(first)
+        tail = "" if not st else (f"  {v:>22.4g}" if v is not None else f"  {'failed':>22}")
+        print(f"{s['rank']:>4}  {s['id']}  " + "  ".join(f"{s['objectives'][n]:>14.4g}" for n in names) + tail)
+    fd = par.get("refined", {}).get("objectives", {}).get(first)
+    if fd:
+        print(f"{first}: the fast form was off the settled one by a median {fd['median_rel']:.0%} "
+              f"(largest {fd['max_rel']:.0%}) over the {par['refined']['refined']} refined")
     return 0
 
 
@@ -240,6 +278,9 @@ def _pref_args(p) -> None:
                    help="reference point (repeatable), e.g. deflection_mm=10,waste_m2=2,fab_time_h=5,deviation_mm=5")
     p.add_argument("--roi", default=None, help="region of interest, e.g. deflection_mm=0:12,waste_m2=0:3")
     p.add_argument("--workers", type=int, default=2, help="evaluation processes (default 2)")
+    p.add_argument("--refine", type=int, default=None, metavar="N",
+                   help="evaluate the front's best N again on their settled form (default 8, "
+                        "twin.design.optimize.refine.DEFAULT_TOP; 0: off)")
     p.add_argument("--scheduler", default=None, help="Dask scheduler tcp://HOST:PORT (instead of processes)")
 
 

@@ -1,7 +1,9 @@
 """Demo stage ``optimise``: a small generative run for the arch and the canopy, the
 report, and the selection of the best canopy solution (its pieces reserved).
 
-Sizes: population 8 × 3 generations per scene (``--quick``: the canopy only, 4 × 1).
+Sizes: population 8 × 3 generations per scene (``--quick``: the canopy only, 4 × 1); the
+front's best :data:`REFINE_TOP` are evaluated again on their settled form
+(:func:`twin.design.optimize.refine.refine_front`).
 Writes ``OUT/optimise/<scene>/`` (archive, pareto.json, report.html, solutions/) and
 ``OUT/optimise/selection/``; later stages find ``ctx.state["selection"]["dir"]``.
 """
@@ -13,10 +15,14 @@ from pathlib import Path
 
 __all__ = ["run"]
 
+#: the demo refines the front's best three on their settled form (~0.5 s each)
+REFINE_TOP = 3
+
 
 def run(ctx) -> None:
     from twin.design.optimize.driver import RunConfig, pareto, run as run_loop
     from twin.design.optimize.evaluator import DesignEvaluator
+    from twin.design.optimize.refine import refine_front
     from twin.design.optimize.report import solution_id, write_report
     from twin.records import write_json_atomic
 
@@ -36,12 +42,19 @@ def run(ctx) -> None:
         a.set_meta("evaluator", {"scene_path": ev.scene_path, "stock": ev.stock, "seed": ev.seed,
                                  "formfind_seconds": ev.formfind_seconds})
         front = pareto(a)  # ranked once: the report and the selection use the same list
+        refine_front(out, a, ev, front, top=REFINE_TOP)  # the best, again on their settled form
         report = write_report(out, a, ranked=front)
         par = json.loads((out / "pareto.json").read_text())
         res[name] = {"evaluated": par["evaluated"], "feasible": par["feasible"], "front": len(par["solutions"]),
-                     "report": str(report), "best": par["solutions"][0] if par["solutions"] else None}
+                     "report": str(report), "best": par["solutions"][0] if par["solutions"] else None,
+                     "refined": par.get("refined")}
         ctx.log(f"optimise {name}: {par['evaluated']} evaluated, {par['feasible']} feasible, "
                 f"{len(par['solutions'])} on the front -> {report}")
+        fd = (par.get("refined") or {}).get("objectives", {}).get("deflection_mm")
+        if fd:
+            ctx.log(f"optimise {name}: the front's best {par['refined']['refined']} on their settled form: deflection "
+                    f"{fd['median_rel']:.0%} median off the fast form's (largest {fd['max_rel']:.0%}), feasible "
+                    f"{par['refined']['feasible_fast']} fast / {par['refined']['feasible_settled']} settled")
         if name == scenes[-1]:
             pick = front[0] if front else _least_violating(a)
             if pick is not None:

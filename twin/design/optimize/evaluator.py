@@ -185,12 +185,12 @@ class DesignEvaluator:
     # evaluated once per run: this process remembers it, and other workers find it in
     # ``<solutions>/.designs/<key>.json`` (written after the design's files).
     def _memo_key(self, key: str, workdir: Path) -> tuple:
-        return (str(workdir.parent), self.scene_path, self.stock, self.seed, self.formfind_seconds, key)
+        return (str(workdir.parent), self.scene_path, self.stock, self.seed, self.formfind_seconds, self.formfind, key)
 
     def _seen(self, key: str, workdir: Path) -> dict | None:
         hit = _SEEN.get(self._memo_key(key, workdir))
         if hit is None and self.write_files:
-            p = workdir.parent / ".designs" / f"{key}.json"
+            p = self._index(key, workdir)
             if p.exists():
                 import json
 
@@ -209,7 +209,11 @@ class DesignEvaluator:
             _SEEN.clear()
         _SEEN[self._memo_key(key, workdir)] = res
         if self.write_files:
-            write_json_fast(workdir.parent / ".designs" / f"{key}.json", {k: v for k, v in res.items() if k != "ev"})
+            write_json_fast(self._index(key, workdir), {k: v for k, v in res.items() if k != "ev"})
+
+    def _index(self, key: str, workdir: Path) -> Path:
+        """The run's on-disk entry for a design (per form-finding mode: a fast result is no settled one)."""
+        return workdir.parent / ".designs" / (f"{key}.json" if self.formfind == "fast" else f"{key}.{self.formfind}.json")
 
 
 def write_candidate_files(wd: Path, layout, graph_json: str, ff, ev: dict, params) -> dict[str, str]:

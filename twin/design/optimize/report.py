@@ -12,21 +12,21 @@ from pathlib import Path
 
 import numpy as np
 
-from twin.design.optimize.archive import Archive, Candidate
+from twin.design.optimize.archive import Archive, Candidate, solution_id
 from twin.design.optimize.driver import Preferences, pareto
+from twin.design.optimize.refine import fidelity
 from twin.records import write_json_atomic
 
 __all__ = ["write_pareto", "write_report", "solution_id", "deflection_figure"]
 
 
-def solution_id(c: Candidate) -> str:
-    return f"c{c.id:04d}"
-
-
 def write_pareto(run: Path, archive: Archive, preferences: Preferences | None = None,
                  ranked: list[Candidate] | None = None, candidates: list[Candidate] | None = None) -> dict:
     """``pareto.json``: ``{"objectives", "constraints", "evaluated", "feasible", "solutions":
-    [{id, rank, objectives, constraints, feasible, dir, genome}]}``, ranked.
+    [{id, rank, objectives, constraints, feasible, dir, genome[, settled]}][, "refined"]}``,
+    ranked; ``settled``: the solution evaluated again on its settled form
+    (:func:`~twin.design.optimize.refine.refine_front`), ``refined``: how far the loop's fast
+    numbers were from those (:func:`~twin.design.optimize.refine.fidelity`).
 
     ``ranked``: the front as :func:`~twin.design.optimize.driver.pareto` ranked it (ranked
     here when not given); ``candidates``: the archive's rows if already read."""
@@ -46,6 +46,12 @@ def write_pareto(run: Path, archive: Archive, preferences: Preferences | None = 
             for i, c in enumerate(ranked)
         ],
     }
+    refined = archive.get_meta("refined", {}) or {}
+    if refined:
+        for sol in out["solutions"]:
+            if sol["id"] in refined:
+                sol["settled"] = refined[sol["id"]]
+        out["refined"] = fidelity(out["solutions"])
     write_json_atomic(run / "pareto.json", out)
     return out
 
@@ -118,11 +124,29 @@ def write_report(run: Path, archive: Archive, top: int = 5, preferences: Prefere
         if len(FF) >= 1:
             sections.append(("Objectives, parallel coordinates",
                              f'<img class="fig" src="{figure_uri(parallel_coordinates_figure(FF, names, [s["id"] for s in front]))}">'))
-    rows = [[s["rank"], s["id"], *[s["objectives"][k] for k in names], "yes" if s["feasible"] else "no"] for s in par["solutions"]]
+    first = names[0] if names else ""
+
+    def settled(s):
+        st = s.get("settled")
+        if not st:
+            return ["", ""]
+        v = (st.get("objectives") or {}).get(first)
+        return ["" if v is None else v, "yes" if st["feasible"] else "no"]
+
+    rows = [[s["rank"], s["id"], *[s["objectives"][k] for k in names], "yes" if s["feasible"] else "no", *settled(s)]
+            for s in par["solutions"]]
     if not rows:  # nothing feasible: show the least violating candidates
         worst = sorted(finite, key=lambda c: max(c.constraints.values()))[:top]
-        rows = [["-", solution_id(c), *[c.objectives[k] for k in names], "no"] for c in worst]
-    sections.append(("Ranking", table(["rank", "id", *names, "feasible"], rows)))
+        rows = [["-", solution_id(c), *[c.objectives[k] for k in names], "no", "", ""] for c in worst]
+    sections.append(("Ranking", table(["rank", "id", *names, "feasible", f"{first} settled", "feasible settled"], rows)))
+    if par.get("refined", {}).get("objectives"):
+        fd = par["refined"]
+        sections.append(("Fidelity: fast and settled forms", table(
+            ["objective", "median |settled − fast| / fast", "largest"],
+            [[k, f"{v['median_rel']:.1%}", f"{v['max_rel']:.1%}"] for k, v in fd["objectives"].items()])
+            + f"<p>The loop evaluates each candidate on its fast form; the {fd['refined']} best were evaluated again "
+              f"on their settled form (the one selection and fabrication use): feasible {fd['feasible_fast']} fast, "
+              f"{fd['feasible_settled']} settled.</p>"))
     cards = []
     for s in par["solutions"][:top]:
         if not s["dir"]:

@@ -1,0 +1,94 @@
+"""The front refined: the loop's best candidates evaluated again on their settled form.
+
+The loop evaluates every candidate on its *fast* form: form-finding stops as soon as the
+residual thresholds hold (~0.1 s per canopy candidate).  The FE deflection moves with how
+relaxed the form is: on 12 steep canopy genomes it was a median 36 % (up to 5×) off the
+deflection of the form at the goals' equilibrium (BENCHMARKS.md "Loop fidelity").  So the
+solutions the designer chooses among are evaluated once more, on the *settled* form, the one
+that selection, fabrication and the twin use (:data:`~.evaluator.FORMFIND_MODES`, ~0.5 s
+each): :func:`refine_front`.
+
+Where things go: ``RUN/settled/<solution id>/`` gets the candidate's files from the settled
+evaluation.  The archive's meta ``refined`` keeps, per solution id, ``{"objectives",
+"constraints", "feasible", "reason", "dir"}``.  :func:`~.report.write_pareto` puts them
+beside the loop's numbers (``"settled"`` per solution) together with :func:`fidelity`, which
+says how far the fast numbers were off.  The search itself, and the front's membership and
+order, stay the loop's.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+
+from twin.design.optimize.archive import Archive, Candidate, solution_id
+
+__all__ = ["refine_front", "fidelity", "DEFAULT_TOP"]
+
+#: how many of the ranked front :func:`refine_front` evaluates again by default
+#: (``twin design run --refine N``): ~0.5 s each on the canopy
+DEFAULT_TOP = 8
+
+
+def refine_front(run: Path, archive: Archive, evaluator, ranked: list[Candidate], top: int = DEFAULT_TOP,
+                 progress=None) -> dict[str, dict]:
+    """Evaluate the first ``top`` of ``ranked`` (the front as :func:`~.driver.pareto` ranks
+    it) again with ``evaluator`` in the settled form-finding mode, into
+    ``run/settled/<id>/``, and store the results in the archive's meta ``refined``.
+
+    A solution refined before (same archive, e.g. a resumed run) is not evaluated again.  A
+    settled evaluation that fails is stored as infeasible with its reason, and the others go
+    on.  ``progress``: optional callback ``(done, total)``.
+
+    Returns:
+        ``{solution id: {"objectives", "constraints", "feasible", "reason", "dir"}}`` of all
+        refined solutions of the archive.
+    """
+    run = Path(run)
+    refined: dict[str, dict] = dict(archive.get_meta("refined", {}) or {})
+    settled = dataclasses.replace(evaluator, formfind="settled")
+    todo = [c for c in ranked[: max(0, int(top))] if solution_id(c) not in refined]
+    for k, c in enumerate(todo):
+        sid = solution_id(c)
+        wd = run / "settled" / sid
+        try:
+            s = settled(np.asarray(c.genome, float), wd)
+            rec = {"objectives": dict(s.objectives), "constraints": dict(s.constraints), "feasible": bool(s.feasible),
+                   "reason": s.reason, "dir": str(Path(s.files["formfound"]).parent) if s.files.get("formfound") else None}
+        except Exception as exc:  # noqa: BLE001 - one failed refinement is that solution's, not the run's
+            rec = {"objectives": None, "constraints": None, "feasible": False,
+                   "reason": f"settled evaluation failed: {type(exc).__name__}: {exc}", "dir": None}
+        refined[sid] = rec
+        archive.set_meta("refined", refined)  # one transaction per solution: an interrupted refinement keeps what it did
+        if progress is not None:
+            progress(k + 1, len(todo))
+    return refined
+
+
+def fidelity(solutions: list[dict]) -> dict:
+    """How far the loop's fast numbers were from the settled ones, over the solutions
+    (``pareto.json`` rows) that have ``"settled"``.
+
+    Returns:
+        ``{"refined": n, "feasible_fast": n, "feasible_settled": n, "objectives": {name:
+        {"median_rel", "max_rel"}}}``; ``rel = |settled - fast| / |fast|`` per solution and
+        objective (pairs where either value is not finite, or fast is 0, left out).
+    """
+    rows = [s for s in solutions if s.get("settled") and s["settled"].get("objectives")]
+    out: dict = {"refined": len([s for s in solutions if s.get("settled")]),
+                 "feasible_fast": sum(bool(s["feasible"]) for s in solutions if s.get("settled")),
+                 "feasible_settled": sum(bool(s["settled"]["feasible"]) for s in solutions if s.get("settled")),
+                 "objectives": {}}
+    names = list(rows[0]["objectives"]) if rows else []
+    for name in names:
+        rel = []
+        for s in rows:
+            f, g = s["objectives"].get(name), s["settled"]["objectives"].get(name)
+            if f is None or g is None or not (np.isfinite(f) and np.isfinite(g)) or f == 0:
+                continue
+            rel.append(abs(g - f) / abs(f))
+        if rel:
+            out["objectives"][name] = {"median_rel": float(np.median(rel)), "max_rel": float(np.max(rel))}
+    return out
