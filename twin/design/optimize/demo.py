@@ -42,7 +42,7 @@ def run(ctx) -> None:
         a.set_meta("evaluator", {"scene_path": ev.scene_path, "stock": ev.stock, "seed": ev.seed,
                                  "formfind_seconds": ev.formfind_seconds})
         front = pareto(a)  # ranked once: the report and the selection use the same list
-        refine_front(out, a, ev, front, top=REFINE_TOP)  # the best, again on their settled form
+        refined = refine_front(out, a, ev, front, top=REFINE_TOP)  # the best, again on their settled form
         report = write_report(out, a, ranked=front)
         par = json.loads((out / "pareto.json").read_text())
         res[name] = {"evaluated": par["evaluated"], "feasible": par["feasible"], "front": len(par["solutions"]),
@@ -56,7 +56,9 @@ def run(ctx) -> None:
                     f"{fd['median_rel']:.0%} median off the fast form's (largest {fd['max_rel']:.0%}), feasible "
                     f"{par['refined']['feasible_fast']} fast / {par['refined']['feasible_settled']} settled")
         if name == scenes[-1]:
-            pick = front[0] if front else _least_violating(a)
+            # the best of the front that is still feasible on its settled form (else the best)
+            pick = next((c for c in front[:REFINE_TOP] if (refined.get(solution_id(c)) or {}).get("feasible")),
+                        front[0] if front else _least_violating(a))
             if pick is not None:
                 best_dir = (Path(pick.files["formfound"]).parent, solution_id(pick), name, pick)
                 if not pick.feasible:
