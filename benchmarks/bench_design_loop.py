@@ -43,7 +43,13 @@ def _cpu_self() -> float:
     return r.ru_utime + r.ru_stime
 
 
-def breakdown(scene_path: str, n: int, seed: int = 0) -> dict:
+def _evaluator(scene_path: str, seed: int, formfind: str | None):
+    from twin.design.optimize.evaluator import DesignEvaluator
+
+    return DesignEvaluator(scene_path, seed=seed, **({"formfind": formfind} if formfind else {}))
+
+
+def breakdown(scene_path: str, n: int, seed: int = 0, formfind: str | None = None) -> dict:
     """Median CPU seconds per step and of the whole evaluator call, over ``n`` genomes
     the grouping can fill (the loop's own chain: the evaluator's context and calls)."""
     from twin.design import evaluate as ev_mod
@@ -57,7 +63,7 @@ def breakdown(scene_path: str, n: int, seed: int = 0) -> dict:
 
     T = time.process_time
     t0 = T()
-    dev = E.DesignEvaluator(scene_path, seed=seed)
+    dev = _evaluator(scene_path, seed, formfind)
     # the evaluator's own grouping base (no station splits in the loop unless asked)
     base = {} if getattr(dev, "splits", True) else {"base": E._NO_SPLITS}
     if hasattr(E, "inputs_for"):  # one DesignInputs per process, classified once
@@ -121,10 +127,10 @@ def breakdown(scene_path: str, n: int, seed: int = 0) -> dict:
     return out
 
 
-def small_run(scene_path: str, pop: int, gen: int, workers: int, seed: int = 0, profile: bool = False) -> dict:
+def small_run(scene_path: str, pop: int, gen: int, workers: int, seed: int = 0, profile: bool = False,
+              formfind: str | None = None) -> dict:
     """A real run: wall, CPU (driver + workers), per candidate; the report's wall time."""
     from twin.design.optimize.driver import RunConfig, run
-    from twin.design.optimize.evaluator import DesignEvaluator
     from twin.design.optimize.report import write_report
 
     tmp = Path(tempfile.mkdtemp(prefix="twinloop"))
@@ -138,7 +144,7 @@ def small_run(scene_path: str, pop: int, gen: int, workers: int, seed: int = 0, 
         c0, k0, t0 = _cpu_self(), _cpu_children(), time.perf_counter()
         if prof is not None:
             prof.enable()
-        a = run(DesignEvaluator(scene_path, seed=seed), tmp / "run", RunConfig(pop=pop, gen=gen, seed=seed), workers=workers)
+        a = run(_evaluator(scene_path, seed, formfind), tmp / "run", RunConfig(pop=pop, gen=gen, seed=seed), workers=workers)
         wall = time.perf_counter() - t0
         cpu = (_cpu_self() - c0) + (_cpu_children() - k0)
         t1 = time.perf_counter()
@@ -174,8 +180,8 @@ def small_run(scene_path: str, pop: int, gen: int, workers: int, seed: int = 0, 
 
 
 def measure(a) -> dict:
-    b = breakdown(a.scene, a.candidates)
-    r = None if a.skip_run else small_run(a.scene, a.pop, a.gen, a.workers, profile=a.profile)
+    b = breakdown(a.scene, a.candidates, formfind=a.formfind)
+    r = None if a.skip_run else small_run(a.scene, a.pop, a.gen, a.workers, profile=a.profile, formfind=a.formfind)
     return {"breakdown": b, "run": r}
 
 
@@ -193,12 +199,14 @@ def main() -> None:
     ap.add_argument("--baseline", default=None, help="source tree to import twin from for the baseline")
     ap.add_argument("--profile", action="store_true", help="the run in one process under cProfile (stderr)")
     ap.add_argument("--skip-run", action="store_true", help="the per-candidate breakdown only")
+    ap.add_argument("--formfind", default=None, help="the evaluator's mode (fast, settled, screen; default: its default)")
     ap.add_argument("--json", action="store_true", help=argparse.SUPPRESS)
     a = ap.parse_args()
     base = None
     if a.baseline:
         args = [sys.executable, __file__, "--json", "--scene", a.scene, "--candidates", str(a.candidates),
-                "--pop", str(a.pop), "--gen", str(a.gen), "--workers", str(a.workers)] + (["--skip-run"] if a.skip_run else [])
+                "--pop", str(a.pop), "--gen", str(a.gen), "--workers", str(a.workers)] + (["--skip-run"] if a.skip_run else []) \
+            + (["--formfind", a.formfind] if a.formfind else [])
         env = dict(os.environ, PYTHONPATH=str(Path(a.baseline).resolve()))
         res = subprocess.run(args, env=env, capture_output=True, text=True, check=True)
         base = json.loads(res.stdout.strip().splitlines()[-1])

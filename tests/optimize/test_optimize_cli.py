@@ -15,7 +15,7 @@ ARCH = str(ROOT / "scenes" / "arch.toml")
 def tiny_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("run") / "arch"
     rc = main(["design", "run", "--scene", ARCH, "--pop", "6", "--gen", "2", "--seed", "1", "--workers", "1",
-               "--formfind-seconds", "2", "--out", str(out)])
+               "--formfind-seconds", "2", "--formfind", "fast", "--out", str(out)])
     assert rc == 0
     return out
 
@@ -89,6 +89,28 @@ def test_show_prints_the_settled_column(tiny_run, capsys):
     assert main(["design", "show", str(tiny_run)]) == 0
     text = capsys.readouterr().out
     assert "deflection_mm settled" in text and "off the settled one by a median" in text
+
+
+def test_the_default_run_screens_and_needs_no_refinement(tmp_path, capsys):
+    """The default mode (screen): every candidate's structure.json names its form, the front
+    is of settled forms (nothing to refine), and a run made before modes resumes as fast."""
+    out = tmp_path / "r"
+    assert main(["design", "run", "--scene", ARCH, "--pop", "6", "--gen", "1", "--seed", "1", "--workers", "1",
+                 "--out", str(out)]) == 0
+    par = json.loads((out / "pareto.json").read_text())
+    forms = {json.loads(p.read_text()).get("form") for p in (out / "solutions").glob("*/structure.json")}
+    assert forms and forms <= {"settled (screened)", "fast (screened out)"}
+    assert "refined" not in par and not (out / "settled").exists()
+    for s in par["solutions"]:
+        assert json.loads((Path(s["dir"]) / "structure.json").read_text())["form"] == "settled (screened)"
+    from twin.design.optimize.archive import Archive
+    from twin.design.optimize.cli import _evaluator_from
+
+    a = Archive(out / "archive.sqlite", create=False)
+    conf = a.get_meta("evaluator")
+    assert conf["formfind"] == "screen" and _evaluator_from(out)[1].formfind == "screen"
+    a.set_meta("evaluator", {k: v for k, v in conf.items() if k != "formfind"})  # as a session-2 run wrote it
+    assert _evaluator_from(out)[1].formfind == "fast"
 
 
 def test_bad_refine_count_is_a_one_line_error(tmp_path, capsys):

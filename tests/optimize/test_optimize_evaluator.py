@@ -100,7 +100,7 @@ def test_a_repeated_design_is_evaluated_once_per_run(tmp_path):
 
     ev = E.DesignEvaluator(str(ARCH), seed=0, formfind_seconds=30.0)
     rng = np.random.default_rng(11)
-    for _ in range(8):
+    for _ in range(16):
         x = rng.random(N_GENES)
         try:
             a = ev(x, tmp_path / "run" / "c0")
@@ -144,10 +144,10 @@ def test_settled_mode_evaluates_the_settled_form(tmp_path):
     from twin.design.formfind.bridge import form_find_graph
     from twin.design.optimize import evaluator as E
 
-    with pytest.raises(ConfigError, match="'relaxed' is not one of fast, settled"):
+    with pytest.raises(ConfigError, match="'relaxed' is not one of fast, settled, screen"):
         E.DesignEvaluator(str(ARCH), formfind="relaxed")
     ev = E.DesignEvaluator(str(ARCH), seed=0, formfind="settled")
-    fast = E.DesignEvaluator(str(ARCH), seed=0)
+    fast = E.DesignEvaluator(str(ARCH), seed=0, formfind="fast")
     inp, limit = ev.context()
     x = np.full(N_GENES, 0.5)
     c = ev(x, tmp_path / "settled" / "c0")
@@ -159,3 +159,24 @@ def test_settled_mode_evaluates_the_settled_form(tmp_path):
     ff, _ = form_find_graph(graph, inp.scene, mode="settled", max_iter=3000)
     want = evaluate(inp.scene, inp.by_id, layout, ff, limit=limit, supports=list(ff.supports) or list(ff.anchors))
     assert c.objectives["deflection_mm"] == pytest.approx(want["objectives"]["deflection_mm"], rel=1e-12)
+
+
+def test_screen_mode_settles_what_comes_near_feasible(tmp_path, monkeypatch):
+    """``formfind="screen"``: a candidate within SCREEN_MARGIN of feasible on its fast form
+    gets the settled form's evaluation (the same numbers as the settled mode's), one further
+    off keeps the fast evaluation; structure.json says which."""
+    from twin.design.optimize import evaluator as E
+
+    x = np.full(N_GENES, 0.5)
+    fast = E.DesignEvaluator(str(ARCH), seed=0, formfind="fast")(x, tmp_path / "fast" / "c0")
+    settled = E.DesignEvaluator(str(ARCH), seed=0, formfind="settled")(x, tmp_path / "settled" / "c0")
+    assert max(fast.constraints.values()) <= E.SCREEN_MARGIN  # this genome comes near feasible
+    scr = E.DesignEvaluator(str(ARCH), seed=0, formfind="screen")
+    a = scr(x, tmp_path / "screen" / "c0")
+    assert a.objectives == pytest.approx(settled.objectives, rel=1e-12) and a.feasible == settled.feasible
+    assert json.loads(Path(a.files["structure"]).read_text())["form"] == "settled (screened)"
+    assert a.objectives != pytest.approx(fast.objectives, rel=1e-6)  # the forms differ, so the check bites
+    monkeypatch.setattr(E, "SCREEN_MARGIN", -10.0)  # nothing is near enough now
+    b = scr(x, tmp_path / "screen2" / "c0")
+    assert b.objectives == pytest.approx(fast.objectives, rel=1e-12)
+    assert json.loads(Path(b.files["structure"]).read_text())["form"] == "fast (screened out)"

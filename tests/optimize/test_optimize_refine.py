@@ -22,7 +22,7 @@ def small_run(tmp_path_factory):
     from twin.design.optimize.evaluator import DesignEvaluator
 
     out = tmp_path_factory.mktemp("refine") / "arch"
-    ev = DesignEvaluator(ARCH, seed=0)
+    ev = DesignEvaluator(ARCH, seed=0, formfind="fast")  # refinement is for fast runs
     a = run(ev, out, RunConfig(pop=8, gen=2, seed=0), workers=1)
     front = pareto(a, all_ranks=True)  # every feasible candidate, ranked (refine_front takes any ranked list)
     assert len(front) >= 2, "a small arch run has feasible candidates"

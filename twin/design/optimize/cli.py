@@ -92,7 +92,8 @@ def _evaluator_from(run: Path):
     conf = a.get_meta("evaluator")
     if not conf:
         raise EvaluationError(f"{db}: archive has no evaluator configuration (not made by twin design run)")
-    return a, DesignEvaluator(**conf)
+    # runs made before the evaluator had modes were fast runs: resume them as they were made
+    return a, DesignEvaluator(**{"formfind": "fast", **conf})
 
 
 def _finish(run: Path, archive, evaluator, prefs=None, refine: int | None = None) -> None:
@@ -104,7 +105,7 @@ def _finish(run: Path, archive, evaluator, prefs=None, refine: int | None = None
 
     refine = DEFAULT_TOP if refine is None else refine
     ranked = pareto(archive, preferences=prefs)
-    if refine > 0 and evaluator.formfind != "settled" and ranked:
+    if refine > 0 and evaluator.formfind == "fast" and ranked:  # (screened: the front is settled already)
         bar, cb = _bar(min(refine, len(ranked)), "settled forms", "solution")
         try:
             refine_front(run, archive, evaluator, ranked, top=refine, progress=cb)
@@ -299,9 +300,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--formfind-seconds", type=float, default=None,
                    help="wall-clock budget of a candidate's form-finding (s); default: the iteration cap alone, "
                         "so results do not depend on the machine's load")
-    p.add_argument("--formfind", default="fast", choices=["fast", "settled"],
-                   help="each candidate's form-finding: fast (stop once the thresholds hold, ~0.1 s) or settled "
-                        "(to equilibrium, ~0.5 s; the FE then sees the form that would be built)")
+    p.add_argument("--formfind", default="screen", choices=["screen", "fast", "settled"],
+                   help="each candidate's form-finding: screen (default: fast, then settled for the candidates "
+                        "near feasible), fast (stop once the thresholds hold, ~0.1 s) or settled (to equilibrium, "
+                        "~0.5 s; the FE then sees the form that would be built)")
     p.add_argument("--splits", action="store_true",
                    help="let the grouping split a corrugation's lane count at a station (slower; off in the loop)")
     p.add_argument("--out", required=True, help="run directory")

@@ -33,7 +33,8 @@ from twin.records.design import GroupingParams
 #: The loop's grouping parameters without station splits (see ``DesignEvaluator.splits``).
 _NO_SPLITS = GroupingParams(split_at=())
 
-__all__ = ["DesignEvaluator", "supports_of", "inputs_for", "refine_solution", "write_json_fast", "write_candidate_files", "design_key"]
+__all__ = ["DesignEvaluator", "supports_of", "inputs_for", "refine_solution", "write_json_fast", "write_candidate_files",
+           "design_key", "FORMFIND_MODES", "EVALUATION_MODES", "SCREEN_MARGIN"]
 
 #: per process: (scene path, stock, seed) → (DesignInputs, deflection limit)
 _CACHE: dict[tuple, tuple] = {}
@@ -93,8 +94,17 @@ def _warm_formfinding(inp) -> None:
         pass
 
 
-#: the loop's form-finding modes and their iteration caps
+#: the form-finding modes' iteration caps
 FORMFIND_MODES = {"fast": 600, "settled": 3000}
+#: the loop's evaluation modes: one of the form-finding modes, or ``"screen"`` (fast, then
+#: settled for the candidates that come near feasible, see :data:`SCREEN_MARGIN`)
+EVALUATION_MODES = ("fast", "settled", "screen")
+#: ``"screen"`` evaluates a candidate again on its settled form when no constraint of its fast
+#: evaluation is violated by more than this (constraints are ``<= 0`` when met; 0.5: the
+#: deflection up to 1.5× its limit, no cut outside its stock).  The fast form's deflection is
+#: off the settled one's both ways (BENCHMARKS.md "Loop fidelity"), so the margin reaches
+#: into the fast-infeasible candidates too.
+SCREEN_MARGIN = 0.5
 
 
 @dataclass
@@ -108,11 +118,17 @@ class DesignEvaluator:
             (default): the iteration cap alone (600 fast-mode iterations, ~1 s), so a
             candidate's result does not depend on the machine's load (a wall-clock stop
             made the same genome end differently on a busy machine).
-        formfind: ``"fast"`` (default: stop once the thresholds hold, ~0.1 s per canopy
-            candidate) or ``"settled"`` (to the goals' equilibrium, ~0.5 s).  The fast form
-            is less relaxed, and the FE deflection moves with it: on 12 steep canopy genomes
-            a median 36 % (up to 5×) off the settled form's (BENCHMARKS.md "Loop fidelity"),
-            so ``"settled"`` ranks the structure on the form that would be built.
+        formfind: ``"screen"`` (default: fast, then settled for every candidate within
+            :data:`SCREEN_MARGIN` of feasible, whose evaluation is then the settled one),
+            ``"fast"`` (stop once the thresholds hold, ~0.1 s per canopy candidate) or
+            ``"settled"`` (to the goals' equilibrium, ~0.5 s).  The fast form is less relaxed,
+            and the FE deflection moves with it: on 12 steep canopy genomes a median 36 %
+            (up to 5×) off the settled form's (BENCHMARKS.md "Loop fidelity"), so
+            ``"settled"`` and ``"screen"`` rank the structure on the form that would be
+            built; on a 48 × 20 canopy run the fast loop's best 8 were feasible on their fast
+            forms and 1 of them on its settled form, while ``"screen"`` took 3 min 45 s
+            (fast 2 min 34 s, settled 4 min 9 s).  A screened candidate's ``structure.json``
+            says which form it is of (``"form"``).
         splits: let the grouping split a corrugation's lane count at a station
             (``GroupingParams.split_at``, on in ``twin design layout``).  Off by default in
             the loop: on the canopy it costs ~10–50 ms per candidate (tried on every genome
@@ -127,7 +143,7 @@ class DesignEvaluator:
     stock: str | None = None
     seed: int = 0
     formfind_seconds: float | None = None
-    formfind: str = "fast"
+    formfind: str = "screen"
     splits: bool = False
     write_files: bool = True
     objectives: tuple[str, ...] = OBJECTIVES
@@ -136,10 +152,10 @@ class DesignEvaluator:
     xu: np.ndarray = field(default_factory=lambda: np.ones(N_GENES))
 
     def __post_init__(self) -> None:
-        if self.formfind not in FORMFIND_MODES:
+        if self.formfind not in EVALUATION_MODES:
             from twin.errors import ConfigError
 
-            raise ConfigError(f"form-finding mode {self.formfind!r} is not one of {', '.join(FORMFIND_MODES)}")
+            raise ConfigError(f"form-finding mode {self.formfind!r} is not one of {', '.join(EVALUATION_MODES)}")
 
     def context(self):
         """``(DesignInputs, deflection limit)`` of this process (built on first use)."""
@@ -156,9 +172,12 @@ class DesignEvaluator:
         if seen is not None:  # the same design as an earlier candidate: its result, no physics again
             return self._candidate(x, seen, time.perf_counter() - t0)
         try:
-            ff, _ = form_find_graph(graph, inp.scene, mode=self.formfind, max_iter=FORMFIND_MODES[self.formfind],
-                                    max_seconds=self.formfind_seconds)
-            ev = evaluate(inp.scene, inp.by_id, layout, ff, limit=limit, supports=list(ff.supports) or list(ff.anchors))
+            ff, ev = self._evaluate(inp, limit, layout, graph, "settled" if self.formfind == "settled" else "fast")
+            if self.formfind == "screen" and max(ev["constraints"].values(), default=0.0) <= SCREEN_MARGIN:
+                ff, ev = self._evaluate(inp, limit, layout, graph, "settled")
+                ev["form"] = "settled (screened)"
+            elif self.formfind == "screen":
+                ev["form"] = "fast (screened out)"
         except Exception as exc:  # recorded for the design's repeats, then handled as any failure
             self._remember(key, Path(workdir), {"reason": f"{type(exc).__name__}: {exc}"})
             raise
@@ -166,6 +185,12 @@ class DesignEvaluator:
         files = write_candidate_files(Path(workdir), layout, graph_json, ff, ev, params) if self.write_files else {}
         self._remember(key, Path(workdir), {"files": files, "ev": ev})
         return self._candidate(x, {"files": files, "ev": ev}, t2 - t0)
+
+    def _evaluate(self, inp, limit, layout, graph, mode: str):
+        """``(FormFound, evaluation)`` of a layout on its ``mode`` form."""
+        ff, _ = form_find_graph(graph, inp.scene, mode=mode, max_iter=FORMFIND_MODES[mode],
+                                max_seconds=self.formfind_seconds)
+        return ff, evaluate(inp.scene, inp.by_id, layout, ff, limit=limit, supports=list(ff.supports) or list(ff.anchors))
 
     def _candidate(self, x, res: dict, seconds: float) -> Candidate:
         genome = [float(v) for v in x]
