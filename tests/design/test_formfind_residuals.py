@@ -55,3 +55,62 @@ def test_vertex_test_decides_convex_outlines_exactly():
     m.pieces[0].outline = np.vstack([o[:1], notch, o[1:]])
     r = form_find(m, max_iter=1)
     assert concave_pieces(r.built).tolist() == [0]
+
+
+def test_tangled_faces_against_shapely():
+    """tangled_faces against an independent reference: a face is tangled when its flat
+    pattern is not a valid (simple) shapely polygon or has lost its starting orientation."""
+    from twin.design.formfind.residuals import tangled_faces
+
+    r = _solved()
+    b = r.built
+    rng = np.random.default_rng(2)
+    seen = {True: 0, False: 0}
+    for trial in range(40):
+        P = r.P.copy()
+        pat = np.arange(b.n3, len(P))
+        P[pat, :2] += rng.normal(0.0, 0.03 * (trial % 5 + 1), (len(pat), 2))  # 30-150 mm: some faces tangle
+        got = set(tangled_faces(b, P).tolist())
+        for fi, f in enumerate(b.face_pat):
+            U, U0 = P[list(f), :2], b.P0[list(f), :2]
+            poly = Polygon(U)
+            ref = not poly.is_valid or poly.area <= 0 or Polygon(U).exterior.is_ccw != Polygon(U0).exterior.is_ccw
+            assert (fi in got) == ref, (trial, fi, U.tolist())
+            seen[ref] += 1
+    assert seen[True] > 20 and seen[False] > 20
+
+
+def test_the_fast_stop_waits_for_untangled_patterns(monkeypatch):
+    """Canopy candidates of the loop (the genomes of rng 11): with the tangle test taken out
+    of the stop test, some fast forms stop with a face's pattern crossed over itself; with
+    it, no converged form has one."""
+    import twin.design.formfind.solve as S
+    from twin.design.formfind.bridge import form_find_graph
+    from twin.design.genome import N_GENES, decode
+    from twin.design.optimize.evaluator import _NO_SPLITS, inputs_for
+    from twin.errors import TwinError
+
+    inp, _ = inputs_for(str(__import__("pathlib").Path(__file__).resolve().parents[2] / "scenes" / "canopy.toml"))
+    rng = np.random.default_rng(11)
+    graphs = []
+    for _ in range(14):
+        try:
+            graphs.append(inp.layout(decode(rng.random(N_GENES), inp.pieces, seed=0, base=_NO_SPLITS))[1])
+        except TwinError:
+            continue
+    assert len(graphs) >= 6
+
+    def tangled_counts():
+        out = []
+        for g in graphs:
+            rec, res = form_find_graph(g, inp.scene, mode="fast", max_iter=600)
+            out.append((rec.converged, rec.residuals["tangled_faces"]))
+        return out
+
+    with_check = tangled_counts()
+    assert all(t == 0 for conv, t in with_check if conv)
+    assert sum(conv for conv, _ in with_check) >= 6
+    real = S.tangled_faces
+    monkeypatch.setattr(S, "tangled_faces", lambda built, P, groups=None: real(built, P, groups)[:0])
+    without = tangled_counts()
+    assert any(conv and t > 0 for conv, t in without)

@@ -12,7 +12,15 @@ All lengths reported in mm (keys end in ``_mm``), angles in degrees (``_deg``):
   at a joint between neighbouring pieces;
 - ``max_isometry_mm``: largest difference between a 3D face edge or diagonal and the same
   distance in its flat pattern (the sheet would have to stretch by this much);
-- ``max_fold_angle_error_deg``, ``mountain_valley_violations``.
+- ``max_fold_angle_error_deg``, ``mountain_valley_violations``;
+- ``max_joint_bend_deg``: the largest angle between the two pieces' faces at a lapped joint
+  (the bend its overlap flap needs to lie on the neighbour; 0 where they are coplanar),
+  :func:`joint_bends`;
+- ``tangled_faces``: faces whose flat pattern is no longer a simple polygon of the
+  placement's orientation (two edges cross, or it turned over, :func:`tangled_faces`): no
+  sheet can be cut to it, and the shell FE cannot mesh it.  Planarity, isometry and the
+  outline can all hold while a face's pattern is tangled (the fast stop test used to stop
+  on such forms: ~5 % of a canopy loop's candidates).
 """
 
 from __future__ import annotations
@@ -24,7 +32,7 @@ from twin.design.formfind.model import Built
 
 __all__ = ["planarity", "face_groups", "target_distance", "residuals", "cut_polygons", "flap_polygon", "fast_check",
            "check_points", "outside_distance",
-           "concave_pieces", "exact_violations", "FLAP_CHAMFER"]
+           "concave_pieces", "exact_violations", "tangled_faces", "pattern_groups", "joint_bends", "FLAP_CHAMFER"]
 
 #: Overlap flaps are trapezoids: their ends are chamfered at 45° so neighbouring flaps do
 #: not collide at a corner and every flap point stays within the overlap width of its edge.
@@ -60,6 +68,79 @@ def planarity(P: np.ndarray, faces, groups: list | None = None) -> np.ndarray:
         _, vec = np.linalg.eigh(np.einsum("gki,gkj->gij", C, C))
         out[fis] = np.abs(np.einsum("gkd,gd->gk", C, vec[:, :, 0])).max(axis=1)
     return out
+
+
+def pattern_groups(built: Built) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """The faces' flat patterns grouped by vertex count: ``[(face indices (g,), pattern point
+    indices (g, k), orientation at the start (g,): +1 / -1)]``, what :func:`tangled_faces`
+    works on."""
+    by_k: dict[int, list[int]] = {}
+    for fi, f in enumerate(built.face_pat):
+        by_k.setdefault(len(f), []).append(fi)
+    out = []
+    for fis in by_k.values():
+        idx = np.array([built.face_pat[fi] for fi in fis], dtype=np.int64)
+        out.append((np.array(fis, dtype=np.int64), idx, np.sign(_signed_area(built.P0[idx, :2]))))
+    return out
+
+
+def _signed_area(U: np.ndarray) -> np.ndarray:
+    """Shoelace signed areas of polygons ``U`` (g, k, 2), shape (g,)."""
+    x, y = U[..., 0], U[..., 1]
+    return 0.5 * np.sum(x * np.roll(y, -1, axis=1) - np.roll(x, -1, axis=1) * y, axis=1)
+
+
+def tangled_faces(built: Built, P: np.ndarray, groups: list | None = None) -> np.ndarray:
+    """Indices of the faces whose flat pattern in ``P`` (N, 3) is tangled: two non-adjacent
+    edges cross (a proper crossing), or its signed area has lost the sign it had at the
+    start (``built.P0``) or vanished.  ``groups``: :func:`pattern_groups` if known."""
+    bad = []
+    for fis, idx, sgn in (pattern_groups(built) if groups is None else groups):
+        U = P[idx, :2]  # (g, k, 2)
+        k = idx.shape[1]
+        hit = (sgn != 0) & (_signed_area(U) * sgn <= 0.0)  # (a face degenerate at the start: crossings only)
+        for i in range(k):
+            for j in range(i + 2, k):
+                if i == 0 and j == k - 1:
+                    continue  # adjacent through the closing edge
+                a, b, c, d = U[:, i], U[:, (i + 1) % k], U[:, j], U[:, (j + 1) % k]
+                hit |= (_orient(a, b, c) * _orient(a, b, d) < 0) & (_orient(c, d, a) * _orient(c, d, b) < 0)
+        bad.append(fis[hit])
+    return np.concatenate(bad) if bad else np.zeros(0, dtype=np.int64)
+
+
+def _orient(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Twice the signed area of triangles ``a, b, c`` (g, 2) each, shape (g,)."""
+    return (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
+
+
+def joint_bends(built: Built, P: np.ndarray) -> np.ndarray:
+    """Per lapped joint (``built.joints`` with an overlap flap) the angle (rad) between the
+    normals of the two pieces' faces on its 3D edge, shape (J,): the bend the flap needs."""
+    m = built.model
+    face_of: dict[tuple[int, int, int], int] = {}  # (edge lo, edge hi, piece) -> face
+    for fi, f in enumerate(m.faces):
+        for a, b in zip(f, tuple(f[1:]) + (f[0],)):
+            face_of[(min(a, b), max(a, b), int(m.face_piece[fi]))] = fi
+    out = []
+    for jt in built.joints:
+        if jt.width <= 0:
+            continue
+        e = (min(jt.i, jt.j), max(jt.i, jt.j))
+        fa, fb = face_of.get((*e, jt.piece_a)), face_of.get((*e, jt.piece_b))
+        if fa is None or fb is None:
+            continue
+        na, nb = _newell(P[list(m.faces[fa])]), _newell(P[list(m.faces[fb])])
+        out.append(float(np.arccos(np.clip(na @ nb, -1.0, 1.0))))
+    return np.asarray(out)
+
+
+def _newell(X: np.ndarray) -> np.ndarray:
+    """Unit normal (3,) of polygon ``X`` (k, 3) by Newell's method (its vertex order's side)."""
+    Y = np.roll(X, -1, axis=0)
+    n = np.array([np.sum((X[:, 1] - Y[:, 1]) * (X[:, 2] + Y[:, 2])), np.sum((X[:, 2] - Y[:, 2]) * (X[:, 0] + Y[:, 0])),
+                  np.sum((X[:, 0] - Y[:, 0]) * (X[:, 1] + Y[:, 1]))])
+    return n / max(float(np.linalg.norm(n)), 1e-300)
 
 
 def target_distance(built: Built, P: np.ndarray) -> np.ndarray | None:
@@ -265,5 +346,7 @@ def residuals(built: Built, P: np.ndarray, exact_boundary: bool = True) -> dict:
         "max_fold_angle_error_deg": float(np.degrees(ferr)),
         "mountain_valley_violations": int(mv),
         "max_anchor_error_mm": float(np.abs(P[anchors] - built.P0[anchors]).max() * 1e3) if len(anchors) else 0.0,
+        "tangled_faces": int(tangled_faces(built, P).size),
+        "max_joint_bend_deg": float(np.degrees(jb.max())) if (jb := joint_bends(built, P)).size else 0.0,
         "violating_pieces": viol,
     }

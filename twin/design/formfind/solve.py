@@ -3,7 +3,8 @@
 Both solvers stop on the same test: the goals are in equilibrium (the largest Jacobi move
 of any point is at most ``move_tol``, or the energy has stopped falling: ``energy_rtol``).
 Converged means the residual thresholds then hold (max face non-planarity ≤
-``planarity_tol``, every pattern point and flap corner inside its stock outline).  If a
+``planarity_tol``, every pattern point and flap corner inside its stock outline, no face's
+flat pattern tangled: :func:`.residuals.tangled_faces`).  If a
 settled solve leaves a piece outside its outline, the ``inside`` goals of that piece are
 made ten times stronger; if a face is not planar enough, isometry and planarity three times
 stronger; and the solve goes on (the projective solver then refactorises its matrix: the
@@ -24,7 +25,7 @@ from twin.design.formfind.dynamic_relaxation import DynamicRelaxationSolver
 from twin.design.formfind.model import Built, FormModel, build
 from twin.design.formfind.projective import ProjectiveSolver, SolveResult, StopRule
 from twin.design.formfind.residuals import (concave_pieces, exact_violations, face_groups, fast_check,
-                                            outside_distance, planarity, residuals)
+                                            outside_distance, pattern_groups, planarity, residuals, tangled_faces)
 from twin.design.formfind.system import GoalSystem
 from twin.errors import FormFindingError
 
@@ -113,6 +114,7 @@ def form_find(model: FormModel, solver: str = "projective", planarity_tol: float
     fgroups = face_groups(faces)
 
     concave = concave_pieces(built)
+    pgroups = pattern_groups(built)
 
     watch: StallWatch | None = None  # the fast mode's, per run
 
@@ -127,7 +129,8 @@ def form_find(model: FormModel, solver: str = "projective", planarity_tol: float
         if not out:
             if watch is not None:
                 watch.update(None)
-            return not exact_violations(built, P, concave)
+            # every cut inside: the form is done when no face's flat pattern is tangled either
+            return not exact_violations(built, P, concave) and not tangled_faces(built, P, pgroups).size
         # flat, some point outside: a stall (the same pieces, not getting in) ends the run
         # early, and the escalation below strengthens their stock limit (the polygon test
         # alone, an edge across a concave outline's notch, is no stall: the stronger
@@ -171,7 +174,7 @@ def form_find(model: FormModel, solver: str = "projective", planarity_tol: float
             eng = DynamicRelaxationSolver(system)
     # converged: the solver stopped on its test (not a cap) and the thresholds hold, judged
     # with the exact polygon test whatever ``exact_residuals`` says
-    conv = bool(res.converged and inside.all() and flat)
+    conv = bool(res.converged and inside.all() and flat and not tangled_faces(built, P, pgroups).size)
     return FormResult(built=built, P=P, result=res, residuals=residuals(built, P, exact_boundary=exact_residuals),
                       solver=solver, converged=conv, iterations=its, seconds=time.perf_counter() - t0,
                       escalations=esc, stalls=stalls)
