@@ -475,3 +475,27 @@ def test_group_complete_pass_runs_within_its_budget_and_still_reports():
         msgs.append(str(e.value))
     att = [int(m.split(" attempts")[0].rsplit("(", 1)[1]) for m in msgs]
     assert att[1] > att[0]  # the complete pass tried configurations of its own
+
+
+def test_sliver_folds_are_left_out():
+    """A staggering fold line with an end closer than min_fold_gap to the piece's mesh end or
+    to the previous fold kept is left out; the others stay, in order."""
+    from twin.design.placement import spaced_folds
+
+    fst = [(0.010, 0.030), (0.10, 0.12), (0.105, 0.20), (0.40, 0.41), (0.80, 0.79), (0.99, 0.95)]
+    assert spaced_folds(fst, 0.0, 1.0, 0.015) == [(0.10, 0.12), (0.40, 0.41), (0.80, 0.79)]
+    assert spaced_folds(fst, 0.0, 1.0, 0.0) == fst[:2] + fst[2:]  # gap 0: all kept
+    # on the placed records: no fold of the default canopy, nor of a split canopy, is that close
+    from twin.design.cli import DesignInputs
+
+    inp = DesignInputs(Path(__file__).resolve().parents[2] / "scenes" / "canopy.toml", seed=0)
+    for params in (GroupingParams(seed=0), GroupingParams(seed=0, corrugations=8, split_at=(0.25, 0.5, 0.75))):
+        L, _ = inp.layout(params)
+        ov = inp.scene.tolerances.overlap
+        for row in L.strips:
+            for k, p in enumerate(row):
+                m0 = p.start + (ov / 2 if k > 0 else 0.0)
+                m1 = p.start + p.length - (ov / 2 if k < len(row) - 1 else 0.0)
+                for tl, tr in p.fold_stations:
+                    assert min(tl, tr) - m0 >= params.min_fold_gap - 1e-12
+                    assert m1 - max(tl, tr) >= params.min_fold_gap - 1e-12

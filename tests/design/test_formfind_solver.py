@@ -254,7 +254,10 @@ def test_every_goal_gradient_is_its_energys_at_a_steep_state(steep_state):
         D[F] = rng.normal(size=(len(F), 3))
         D[b.n3:, 2] = 0.0  # the pattern stays in its plane
         dirs.append(D / np.abs(D).max())
-    h = 1e-6  # a micrometre along each direction
+    # 10 um along each direction: the group energy is a difference of large quadratic terms
+    # (P.KP - 2 P.b + w p^2), so a shorter step loses digits to cancellation (at 1 um a
+    # flap group's derivative of 2.4e-4 read 0.3 % off, at 0.1 um 3 %)
+    h = 1e-5
     for grp in system.groups:
         s = GoalSystem(len(P), [grp], fixed=b.fixed)
         _, bg, KPg, Eg = s.state(P)

@@ -16,7 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from twin.design.analysis import neighbours
-from twin.design.placement import Candidates, Rules, _lerp, _Options, _req, _slot_options, _spec_arrays, fold_stations
+from twin.design.placement import (Candidates, Rules, _lerp, _Options, _req, _slot_options, _spec_arrays, fold_stations,
+                                   spaced_folds)
 from twin.records.design import GroupingParams, PlacedPiece, StripSpec
 
 __all__ = ["_Placed", "_Search", "_placed_records"]
@@ -449,6 +450,11 @@ def _placed_records(search: _Search) -> list[list[PlacedPiece]]:
             f1 = spec.length if k == len(strip) - 1 and spec.joined[1] else t1
             fst = fold_stations(side_joints[s][0], side_joints[s][1], f0, f1, spec.seam_kinds[0] == "edge",
                                 spec.seam_kinds[1] == "edge")
+            # no sliver faces: the mesh ends at the joint stations (overlap/2 in from an end
+            # lapped over a neighbour in the strip)
+            m0 = f0 + (rules.overlap / 2 if k > 0 else 0.0)
+            m1 = f1 - (rules.overlap / 2 if k < len(strip) - 1 else 0.0)
+            fst = spaced_folds(fst, m0, m1, rules.min_fold_gap)
             lines = []
             for tl, tr in fst:
                 pa = _lerp(ll, ul, (tl - t0) / L)

@@ -211,6 +211,7 @@ class Rules:
     tol_l: float
     overlap: float
     min_len: float = 0.15
+    min_fold_gap: float = 0.015
     max_trim: float = 0.25
     width_trim: float = 0.08
     allow_mirror: bool = True
@@ -222,6 +223,7 @@ def rules_for(scene: DesignScene, params: GroupingParams, cantilever: bool) -> R
     tol = scene.tolerances
     return Rules(
         tol_w=params.width_tol if params.width_tol > 0 else tol.width, min_len=params.min_length,
+        min_fold_gap=params.min_fold_gap,
         max_trim=params.max_trim, width_trim=params.width_trim,
         tol_l=params.length_tol if params.length_tol > 0 else tol.length,
         overlap=params.overlap if params.overlap >= 0 else tol.overlap,
@@ -390,6 +392,19 @@ def fold_stations(joints_left: Sequence[float], joints_right: Sequence[float], t
     if right_edge:
         return [(j, j) for j in jl]
     return list(zip(jl, jr))
+
+
+def spaced_folds(fst: Sequence[tuple[float, float]], m0: float, m1: float, gap: float) -> list[tuple[float, float]]:
+    """The fold lines of ``fst`` (``(left, right)`` stations, in order) with both ends at least
+    ``gap`` from the piece's mesh ends ``m0, m1`` and from the previous fold line kept (m)."""
+    out: list[tuple[float, float]] = []
+    for tl, tr in fst:
+        if min(tl, tr) - m0 < gap or m1 - max(tl, tr) < gap:
+            continue
+        if out and min(tl - out[-1][0], tr - out[-1][1]) < gap:
+            continue
+        out.append((tl, tr))
+    return out
 
 
 def _lerp(a, b, f):

@@ -199,6 +199,12 @@ class GroupingParams(Record):
         improve_nodes: node budget of that improvement (deterministic, unlike a time limit).
         beam: how many ranked candidates a slot tries before backtracking further.
         min_length: shortest placed piece (m).
+        min_fold_gap: a staggering fold line with an end closer than this to its piece's
+            mesh end (the joint station) or to the piece's previous fold line is left out; the
+            neighbour's joint then meets the piece at a side vertex (m).  A face that narrow
+            turns over in form-finding: a canopy split's 7 mm sliver did, and its flat pattern
+            could not be cut.  A flange that short needs the smallest die too, which takes
+            10–14 mm.
         max_trim: a staggered piece longer than its slot may be cut shorter by this much (m).
         restarts: searches with different tie-breaks (seed, seed + 1, ...); the cheapest wins.
         restart: which restart this is (set by the search; 0: the plain ranking).
@@ -249,6 +255,7 @@ class GroupingParams(Record):
     improve_nodes: int = 600
     beam: int = 8
     min_length: float = 0.15
+    min_fold_gap: float = 0.015
     max_trim: float = 0.25
     restarts: int = 1
     restart: int = 0
