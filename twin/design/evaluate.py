@@ -18,7 +18,9 @@ Constraints (``<= 0`` satisfied), :data:`CONSTRAINTS`:
   for a cantilever (the span being the cantilever's length);
 * ``utilisation`` — max surface von Mises / yield − 1;
 * ``boundary`` — cut outlines outside their stock outline (count);
-* ``planarity`` — max face non-planarity / 0.5 mm − 1 (form-finding converged).
+* ``planarity`` — max face non-planarity / 0.5 mm − 1 (form-finding converged);
+* ``joint_bend`` — the largest bend a lapped joint's overlap flap needs (the angle between
+  the two pieces' faces there, ``max_joint_bend_deg``) / :data:`MAX_JOINT_BEND_DEG` − 1.
 """
 
 from __future__ import annotations
@@ -32,10 +34,20 @@ from twin.design.structure import BoltJoint, analyse
 from twin.records import Piece
 from twin.records.design import DesignScene, Layout
 
-__all__ = ["OBJECTIVES", "CONSTRAINTS", "deflection_limit", "evaluate"]
+__all__ = ["OBJECTIVES", "CONSTRAINTS", "MAX_JOINT_BEND_DEG", "deflection_limit", "evaluate"]
 
 OBJECTIVES = ("deflection_mm", "waste_m2", "fab_time_h", "deviation_mm")
-CONSTRAINTS = ("deflection_limit", "utilisation", "boundary", "planarity")
+CONSTRAINTS = ("deflection_limit", "utilisation", "boundary", "planarity", "joint_bend")
+
+#: The steepest bend a joint's overlap flap can take and still hold its bolts (degrees).
+#: Fabrication's rule (:mod:`twin.fab.piece`, restated here because the design stage does
+#: not import fab): what stays flat beyond the bend zone, ``w - (Ri + t/2) tan(theta/2)``,
+#: must keep the smallest bolt's edge distance, 7.8 mm for M3 in a 3.4 mm hole.  A
+#: ``w = overlap / 2 = 15 mm`` flap bent on the die set's smallest inside radius,
+#: ``Ri = 3.2 mm`` (U20), reaches that at 126-127 deg for 0.8-1 mm sheet; 120 leaves a
+#: margin.  A canopy candidate whose shell folded back 152 deg at one joint (every other
+#: joint at 46 deg or less) passed every other constraint, and fabrication refused it.
+MAX_JOINT_BEND_DEG = 120.0
 
 #: bolts per metre of joint edge (the joint model's bolt spacing)
 BOLTS_PER_JOINT_M = 1.0 / BoltJoint().spacing
@@ -115,6 +127,7 @@ def evaluate(scene: DesignScene, stock: Mapping[str, Piece], layout: Layout, for
         "utilisation": st["max_utilisation"] - 1.0,
         "boundary": float(res.get("boundary_violations", 0)),
         "planarity": res.get("max_planarity_mm", 0.0) / 0.5 - 1.0,
+        "joint_bend": res.get("max_joint_bend_deg", 0.0) / MAX_JOINT_BEND_DEG - 1.0,
     }
     out = {
         "structure": st | {"deflection_limit_m": lim, "deflection_rule": rule},

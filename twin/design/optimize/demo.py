@@ -107,16 +107,16 @@ def run(ctx) -> None:
 
 def _least_violating(archive):
     """The evaluated candidate with the smallest worst constraint violation (files present),
-    among those that can be fabricated first: cuts inside their stock (``boundary``) and
-    planar faces (``planarity``) — a structural shortfall is the designer's call, a cut
-    outside its sheet cannot be made."""
+    among those that can be fabricated first: cuts inside their stock (``boundary``), planar
+    faces (``planarity``) and joint flaps that can be bent (``joint_bend``) — a structural
+    shortfall is the designer's call, a cut outside its sheet cannot be made."""
     import math
 
     ok = [c for c in archive.candidates() if c.files.get("formfound")
           and all(math.isfinite(v) for v in c.constraints.values())]
 
     def key(c):
-        unbuildable = any(c.constraints.get(k, 0.0) > 0 for k in ("boundary", "planarity"))
+        unbuildable = any(c.constraints.get(k, 0.0) > 0 for k in ("boundary", "planarity", "joint_bend"))
         return (unbuildable, max(c.constraints.values()))
 
     return min(ok, key=key, default=None)
