@@ -91,12 +91,12 @@ def test_show_prints_the_settled_column(tiny_run, capsys):
     assert "deflection_mm settled" in text and "off the settled one by a median" in text
 
 
-def test_the_default_run_screens_and_needs_no_refinement(tmp_path, capsys):
-    """The default mode (screen): every candidate's structure.json names its form, the front
-    is of settled forms (nothing to refine), and a run made before modes resumes as fast."""
+def test_a_screened_run_needs_no_refinement(tmp_path, capsys):
+    """``--formfind screen``: every candidate's structure.json names its form, the front is of
+    settled forms (nothing to refine), and a run made before modes resumes as fast."""
     out = tmp_path / "r"
     assert main(["design", "run", "--scene", ARCH, "--pop", "6", "--gen", "1", "--seed", "1", "--workers", "1",
-                 "--out", str(out)]) == 0
+                 "--formfind", "screen", "--out", str(out)]) == 0
     par = json.loads((out / "pareto.json").read_text())
     forms = {json.loads(p.read_text()).get("form") for p in (out / "solutions").glob("*/structure.json")}
     assert forms and forms <= {"settled (screened)", "fast (screened out)"}

@@ -118,9 +118,9 @@ class DesignEvaluator:
             (default): the iteration cap alone (600 fast-mode iterations, ~1 s), so a
             candidate's result does not depend on the machine's load (a wall-clock stop
             made the same genome end differently on a busy machine).
-        formfind: ``"screen"`` (default: fast, then settled for every candidate within
-            :data:`SCREEN_MARGIN` of feasible, whose evaluation is then the settled one),
-            ``"fast"`` (stop once the thresholds hold, ~0.1 s per canopy candidate) or
+        formfind: ``"fast"`` (default: stop once the thresholds hold, ~0.1 s per canopy
+            candidate), ``"screen"`` (fast, then settled for every candidate within
+            :data:`SCREEN_MARGIN` of feasible, whose evaluation is then the settled one) or
             ``"settled"`` (to the goals' equilibrium, ~0.5 s).  The fast form is less relaxed,
             and the FE deflection moves with it: on 12 steep canopy genomes a median 36 %
             (up to 5×) off the settled form's (BENCHMARKS.md "Loop fidelity"), so
@@ -143,7 +143,7 @@ class DesignEvaluator:
     stock: str | None = None
     seed: int = 0
     formfind_seconds: float | None = None
-    formfind: str = "screen"
+    formfind: str = "fast"
     splits: bool = False
     write_files: bool = True
     objectives: tuple[str, ...] = OBJECTIVES
