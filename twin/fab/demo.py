@@ -146,14 +146,22 @@ def run(ctx) -> None:
         try:
             ff, plan, bolts = plan_of(sel, db)
         except FabricationError as exc:
-            if src_label != "selection" or not design_dir or Path(sel) == Path(design_dir):
+            if src_label != "selection":
                 raise
-            # the selection cannot be made: say why, and plan the design stage's canopy so the
-            # stages after this one still run (the failure is in the results, not hidden)
-            note = f"the selected solution cannot be fabricated ({exc}); planned the design stage's canopy instead"
+            # the selection cannot be made: say why, and plan the design stage's canopy (or,
+            # where it was not form-found, e.g. --quick, a synthetic shell) so the stages
+            # after this one still run (the failure is in the results, not hidden)
+            if design_dir and Path(sel) != Path(design_dir) and (Path(design_dir) / "formfound.json").exists():
+                note = f"the selected solution cannot be fabricated ({exc}); planned the design stage's canopy instead"
+                src_label, path, db_ = "design", design_dir, None
+            elif have_design:
+                note = f"the selected solution cannot be fabricated ({exc}); planned a synthetic shell instead"
+                src_label, db_ = "synthetic", None
+                path, stock = _synthetic_solution(out, ctx.quick, ctx.seed)
+            else:
+                raise
             ctx.log(f"fab: {note}")
-            src_label = "design"
-            ff, plan, bolts = plan_of(design_dir, None)
+            ff, plan, bolts = plan_of(path, db_)
         title = f"Cut list — {ff.scene or src_label}"
     else:
         src_label, ff, bolts = "hand-made", None, []
