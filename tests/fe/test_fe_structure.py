@@ -171,3 +171,31 @@ def test_cached_pattern_solver_equals_the_assembled_matrix_solver():
     K = model.stiffness_matrix(ke)
     ref = np.tril(K[pat.free][:, pat.free].toarray())
     assert np.abs(A - ref).max() <= 1e-12 * np.abs(ref).max()
+
+
+def _polygon_area(X, n):
+    return 0.5 * float(sum(np.cross(X[i], X[(i + 1) % len(X)]) @ n for i in range(len(X))))
+
+
+def test_non_convex_faces_mesh_into_convex_quads():
+    """A dart quad and a pentagon with a reflex corner (faces the loop's forms have): every
+    FE quad convex (a positive Jacobian, which the centroid split could not give them), the
+    quads tile the face (areas add up) and each face edge keeps its mid-point node."""
+    from twin.design.structure import _quads_convex, _split_faces
+
+    dart = np.array([[0.0, 0.0, 0.0], [0.4, 0.1, 0.0], [0.1, 0.12, 0.0], [0.05, 0.5, 0.0]])  # reflex at 2
+    penta = np.array([[0.0, 0.0, 0.0], [0.5, 0.0, 0.0], [0.5, 0.4, 0.0], [0.3, 0.1, 0.0], [0.0, 0.4, 0.0]])
+    R = np.linalg.qr(np.random.default_rng(3).normal(size=(3, 3)))[0]  # in a tilted plane
+    for X in (dart, penta):
+        V = X @ R.T + np.array([1.0, 2.0, 3.0])
+        n = R @ np.array([0.0, 0.0, 1.0])
+        centroid_split = np.stack([np.stack([V[j], 0.5 * (V[j] + V[(j + 1) % len(V)]), V.mean(0),
+                                             0.5 * (V[j - 1] + V[j])]) for j in range(len(V))])
+        assert not _quads_convex(centroid_split).all()  # the old split inverts one
+        Q, owner = _split_faces(V, [tuple(range(len(V)))])
+        assert _quads_convex(Q).all() and (owner == 0).all()
+        assert sum(_polygon_area(q, n) for q in Q) == pytest.approx(_polygon_area(V, n), rel=1e-12)
+        nodes = Q.reshape(-1, 3)
+        for j in range(len(V)):
+            mid = 0.5 * (V[j] + V[(j + 1) % len(V)])
+            assert np.min(np.linalg.norm(nodes - mid, axis=1)) < 1e-12
