@@ -137,6 +137,10 @@ def _split_face(corners: np.ndarray) -> list[np.ndarray]:
         between = (i1 - i0) % k
         mids.append(corners[(i0 + 1) % k] if between == 2 else 0.5 * (corners[i0] + corners[i1]))
     n = _face_normal(corners)
+    R = corners[idx]  # the real corners (a T-junction lies on an edge between two of them)
+    e = np.roll(R, -1, axis=0) - R
+    if np.all(np.cross(np.roll(e, 1, axis=0), e) @ n > 0):  # convex: the centroid split is convex
+        return [np.array([corners[idx[j]], mids[j], c, mids[j - 1]]) for j in range(kk)]
     # the centre: the centroid, or where that leaves a sub-quad non-convex (a non-convex
     # face: a dart, a staggered pentagon) a point toward the reflex corners, in the face's
     # kernel, so every sub-quad is convex (a positive Jacobian everywhere)

@@ -117,30 +117,51 @@ def _orient(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
 def joint_bends(built: Built, P: np.ndarray) -> np.ndarray:
     """Per lapped joint (``built.joints`` with an overlap flap) the angle (rad) between the
     normals of the two pieces' faces on its 3D edge, shape (J,): the bend the flap needs."""
+    pairs = _joint_faces(built)
+    if not len(pairs):
+        return np.zeros(0)
     m = built.model
-    face_of: dict[tuple[int, int, int], int] = {}  # (edge lo, edge hi, piece) -> face
-    for fi, f in enumerate(m.faces):
-        for a, b in zip(f, tuple(f[1:]) + (f[0],)):
-            face_of[(min(a, b), max(a, b), int(m.face_piece[fi]))] = fi
-    out = []
-    for jt in built.joints:
-        if jt.width <= 0:
-            continue
-        e = (min(jt.i, jt.j), max(jt.i, jt.j))
-        fa, fb = face_of.get((*e, jt.piece_a)), face_of.get((*e, jt.piece_b))
-        if fa is None or fb is None:
-            continue
-        na, nb = _newell(P[list(m.faces[fa])]), _newell(P[list(m.faces[fb])])
-        out.append(float(np.arccos(np.clip(na @ nb, -1.0, 1.0))))
-    return np.asarray(out)
+    N = np.zeros((len(m.faces), 3))
+    for fis, idx in _face_sizes(built):
+        X = P[idx]  # (g, k, 3)
+        Y = np.roll(X, -1, axis=1)
+        N[fis] = np.stack([np.sum((X[..., 1] - Y[..., 1]) * (X[..., 2] + Y[..., 2]), axis=1),
+                           np.sum((X[..., 2] - Y[..., 2]) * (X[..., 0] + Y[..., 0]), axis=1),
+                           np.sum((X[..., 0] - Y[..., 0]) * (X[..., 1] + Y[..., 1]), axis=1)], axis=1)  # Newell
+    N /= np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-300)
+    return np.arccos(np.clip(np.einsum("jd,jd->j", N[pairs[:, 0]], N[pairs[:, 1]]), -1.0, 1.0))
 
 
-def _newell(X: np.ndarray) -> np.ndarray:
-    """Unit normal (3,) of polygon ``X`` (k, 3) by Newell's method (its vertex order's side)."""
-    Y = np.roll(X, -1, axis=0)
-    n = np.array([np.sum((X[:, 1] - Y[:, 1]) * (X[:, 2] + Y[:, 2])), np.sum((X[:, 2] - Y[:, 2]) * (X[:, 0] + Y[:, 0])),
-                  np.sum((X[:, 0] - Y[:, 0]) * (X[:, 1] + Y[:, 1]))])
-    return n / max(float(np.linalg.norm(n)), 1e-300)
+def _face_sizes(built: Built) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The 3D faces grouped by vertex count (triangles too), cached on ``built``."""
+    hit = getattr(built, "_face_sizes", None)
+    if hit is None:
+        by_k: dict[int, list[int]] = {}
+        for fi, f in enumerate(built.model.faces):
+            by_k.setdefault(len(f), []).append(fi)
+        hit = [(np.array(fis, dtype=np.int64), np.array([built.model.faces[fi] for fi in fis], dtype=np.int64))
+               for fis in by_k.values()]
+        built._face_sizes = hit
+    return hit
+
+
+def _joint_faces(built: Built) -> np.ndarray:
+    """``(J, 2)``: per lapped joint the two pieces' faces on its edge (topology only: cached)."""
+    hit = getattr(built, "_joint_faces", None)
+    if hit is None:
+        m = built.model
+        face_of: dict[tuple[int, int, int], int] = {}  # (edge lo, edge hi, piece) -> face
+        for fi, f in enumerate(m.faces):
+            for a, b in zip(f, tuple(f[1:]) + (f[0],)):
+                face_of[(min(a, b), max(a, b), int(m.face_piece[fi]))] = fi
+        rows = []
+        for jt in built.joints:
+            e = (min(jt.i, jt.j), max(jt.i, jt.j))
+            fa, fb = face_of.get((*e, jt.piece_a)), face_of.get((*e, jt.piece_b))
+            if jt.width > 0 and fa is not None and fb is not None:
+                rows.append((fa, fb))
+        hit = built._joint_faces = np.array(rows, dtype=np.int64).reshape(-1, 2)
+    return hit
 
 
 def target_distance(built: Built, P: np.ndarray) -> np.ndarray | None:
