@@ -300,9 +300,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--formfind-seconds", type=float, default=None,
                    help="wall-clock budget of a candidate's form-finding (s); default: the iteration cap alone, "
                         "so results do not depend on the machine's load")
-    p.add_argument("--formfind", default="fast", choices=["fast", "screen", "settled"],
-                   help="each candidate's form-finding: fast (default: stop once the thresholds hold, ~0.1 s), "
-                        "screen (fast, then settled for the candidates near feasible: the front is of settled forms) "
+    p.add_argument("--formfind", default="screen", choices=["screen", "fast", "settled"],
+                   help="each candidate's form-finding: screen (default: fast, then settled for the candidates "
+                        "near feasible: the front is of settled forms), fast (stop once the thresholds hold, ~0.1 s) "
                         "or settled (to equilibrium, ~0.5 s; the FE then sees the form that would be built)")
     p.add_argument("--splits", action="store_true",
                    help="let the grouping split a corrugation's lane count at a station (slower; off in the loop)")

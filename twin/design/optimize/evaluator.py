@@ -118,16 +118,17 @@ class DesignEvaluator:
             (default): the iteration cap alone (600 fast-mode iterations, ~1 s), so a
             candidate's result does not depend on the machine's load (a wall-clock stop
             made the same genome end differently on a busy machine).
-        formfind: ``"fast"`` (default: stop once the thresholds hold, ~0.1 s per canopy
-            candidate), ``"screen"`` (fast, then settled for every candidate within
-            :data:`SCREEN_MARGIN` of feasible, whose evaluation is then the settled one) or
+        formfind: ``"screen"`` (default: fast, then settled for every candidate within
+            :data:`SCREEN_MARGIN` of feasible, whose evaluation is then the settled one),
+            ``"fast"`` (stop once the thresholds hold, ~0.1 s per canopy candidate) or
             ``"settled"`` (to the goals' equilibrium, ~0.5 s).  The fast form is less relaxed,
             and the FE deflection moves with it: on 12 steep canopy genomes a median 36 %
             (up to 5×) off the settled form's (BENCHMARKS.md "Loop fidelity"), so
             ``"settled"`` and ``"screen"`` rank the structure on the form that would be
-            built; on a 48 × 20 canopy run the fast loop's best 8 were feasible on their fast
-            forms and 1 of them on its settled form, while ``"screen"`` took 3 min 45 s
-            (fast 2 min 34 s, settled 4 min 9 s).  A screened candidate's ``structure.json``
+            built.  On a 48 × 20 canopy run at the end of session 4: screen 3 min 30 s, 149
+            feasible; fast 3 min 27 s, 94 feasible on their fast forms (of the best 8, 7 on
+            their settled forms; 1 on an earlier tree); settled 3 min 48 s, 238, but ~0.5 s
+            per candidate, over issue 5's 0.25 s median (screen keeps the fast median).  A screened candidate's ``structure.json``
             says which form it is of (``"form"``).
         splits: let the grouping split a corrugation's lane count at a station
             (``GroupingParams.split_at``, on in ``twin design layout``).  Off by default in
@@ -143,7 +144,7 @@ class DesignEvaluator:
     stock: str | None = None
     seed: int = 0
     formfind_seconds: float | None = None
-    formfind: str = "fast"
+    formfind: str = "screen"
     splits: bool = False
     write_files: bool = True
     objectives: tuple[str, ...] = OBJECTIVES
