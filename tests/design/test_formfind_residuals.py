@@ -111,6 +111,6 @@ def test_the_fast_stop_waits_for_untangled_patterns(monkeypatch):
     assert all(t == 0 for conv, t in with_check if conv)
     assert sum(conv for conv, _ in with_check) >= 6
     real = S.tangled_faces
-    monkeypatch.setattr(S, "tangled_faces", lambda built, P, groups=None: real(built, P, groups)[:0])
+    monkeypatch.setattr(S, "tangled_faces", lambda built, P: real(built, P)[:0])
     without = tangled_counts()
     assert any(conv and t > 0 for conv, t in without)

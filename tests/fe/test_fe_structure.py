@@ -181,7 +181,11 @@ def test_non_convex_faces_mesh_into_convex_quads():
     """A dart quad and a pentagon with a reflex corner (faces the loop's forms have): every
     FE quad convex (a positive Jacobian, which the centroid split could not give them), the
     quads tile the face (areas add up) and each face edge keeps its mid-point node."""
-    from twin.design.structure import _quads_convex, _split_faces
+    from twin.design.structure import _split_faces, _turns
+    from twin.stock.geometry import vector_areas
+
+    def _quads_convex(Q):
+        return (_turns(Q, vector_areas(Q)) > 0).all(axis=-1)
 
     dart = np.array([[0.0, 0.0, 0.0], [0.4, 0.1, 0.0], [0.1, 0.12, 0.0], [0.05, 0.5, 0.0]])  # reflex at 2
     penta = np.array([[0.0, 0.0, 0.0], [0.5, 0.0, 0.0], [0.5, 0.4, 0.0], [0.3, 0.1, 0.0], [0.0, 0.4, 0.0]])

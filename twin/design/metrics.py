@@ -15,7 +15,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from twin.records import Piece
-from twin.stock.geometry import polygon_area
+from twin.stock.geometry import polygon_area, vector_areas
 
 __all__ = ["TimeModel", "waste", "cut_edges", "fabrication", "similarity", "support_trend"]
 
@@ -263,7 +263,7 @@ def support_trend(vertices: np.ndarray, faces: Sequence[Sequence[int]], face_pie
     centre = 0.5 * (edges[:-1] + edges[1:])
     face_piece = np.asarray(face_piece, int)
     cen = np.array([V[list(f)].mean(axis=0) for f in faces])
-    vec_area = np.array([_vector_area(V[list(f)]) for f in faces])  # (F, 3), |.| = area
+    vec_area = np.array([vector_areas(V[list(f)]) for f in faces])  # (F, 3), |.| = area
     area = np.linalg.norm(vec_area, axis=1)
     df = _distance_to_polyline(cen, line)
     band_f = np.clip(np.searchsorted(edges, df, side="right") - 1, 0, bins - 1)
@@ -312,7 +312,3 @@ def support_trend(vertices: np.ndarray, faces: Sequence[Sequence[int]], face_pie
     return out
 
 
-def _vector_area(P: np.ndarray) -> np.ndarray:
-    """Vector area (3,) of a 3D polygon (k, 3) (Newell): normal × area (m²)."""
-    c = P - P.mean(axis=0)
-    return 0.5 * np.sum(np.cross(c, np.roll(c, -1, axis=0)), axis=0)

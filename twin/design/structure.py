@@ -17,8 +17,8 @@ incompatible modes + Hughes–Brezzi drilling), ``bending="mitc4", membrane="bil
 plain MITC4 = OpenSees' ShellMITC4.
 
 Meshing: every face polygon is split into quads at its centroid and edge mid-points
-(k quads for a k-gon; a non-convex face at a point toward its reflex corner, or as triangles
-fanned from that corner, three quads each, so every quad is convex), each refined
+(k quads for a k-gon; a non-convex face as triangles fanned from its reflex corner, three
+quads each, so every quad is convex), each refined
 ``refine × refine``; shared fold edges inside a piece
 are merged (the fold is continuous sheet).  Each piece gets its own nodes, so the
 pieces meet only through the **joint model**:
@@ -58,6 +58,7 @@ import numpy as np
 from twin.design.fe.mitc4 import _membrane_kind
 from twin.design.fe.model import DOF, ShellModel, solve_cases
 from twin.errors import EvaluationError
+from twin.stock.geometry import vector_areas
 from twin.stock.materials import get_material
 
 __all__ = ["BoltJoint", "build_shell", "analyse"]
@@ -136,79 +137,39 @@ def _split_face(corners: np.ndarray) -> list[np.ndarray]:
         i0, i1 = idx[j], idx[(j + 1) % kk]
         between = (i1 - i0) % k
         mids.append(corners[(i0 + 1) % k] if between == 2 else 0.5 * (corners[i0] + corners[i1]))
-    n = _face_normal(corners)
-    R = corners[idx]  # the real corners (a T-junction lies on an edge between two of them)
-    e = np.roll(R, -1, axis=0) - R
-    if np.all(np.cross(np.roll(e, 1, axis=0), e) @ n > 0):  # convex: the centroid split is convex
+    n = vector_areas(corners)
+    turns = _turns(corners[idx], n)
+    if np.all(turns > 0):  # the real corners convex: the centroid split is convex
         return [np.array([corners[idx[j]], mids[j], c, mids[j - 1]]) for j in range(kk)]
-    # the centre: the centroid, or where that leaves a sub-quad non-convex (a non-convex
-    # face: a dart, a staggered pentagon) a point toward the reflex corners, in the face's
-    # kernel, so every sub-quad is convex (a positive Jacobian everywhere)
-    for cc in _centres(corners, c, n):
-        quads = [np.array([corners[idx[j]], mids[j], cc, mids[j - 1]]) for j in range(kk)]
-        if all(_convex(q, n) for q in quads):
-            return quads
-    # no centre does (the sub-quad at a reflex corner keeps its reflex angle): triangles fanned
-    # from the reflex corner, each split into three quads at its centroid and edge mid-points
-    # (the face's edges keep their mid-point nodes, so the mesh stays conforming)
-    fan = _fan_quads(corners, n)
-    if fan is not None:
+    # a non-convex face (a dart, a staggered pentagon): whatever the centre, the sub-quad at a
+    # reflex corner keeps its reflex angle, so triangles fanned from that corner instead, each
+    # split into three quads at its centroid and edge mid-points (the face's edges keep their
+    # mid-point nodes: the mesh stays conforming)
+    fan = _fan_quads(corners, int(idx[np.flatnonzero(turns <= 0)[0]]))
+    if all(_turns(q, n).min() > 0 for q in fan):
         return fan
     return [np.array([corners[idx[j]], mids[j], c, mids[j - 1]]) for j in range(kk)]
 
 
-def _fan_quads(corners: np.ndarray, n: np.ndarray) -> list[np.ndarray] | None:
-    """A non-convex k-gon (k, 3) as ``3 (k - 2)`` quads: triangles fanned from its first
-    reflex corner, each into three quads; ``None`` when one would not be convex."""
+def _fan_quads(corners: np.ndarray, r: int) -> list[np.ndarray]:
+    """A k-gon (k, 3) as ``3 (k - 2)`` quads: triangles fanned from its corner ``r``, each
+    split into three quads at its centroid and edge mid-points."""
     k = len(corners)
-    e = np.roll(corners, -1, axis=0) - corners
-    reflex = np.flatnonzero(np.cross(np.roll(e, 1, axis=0), e) @ n < 0)
-    if not len(reflex):
-        return None
-    r = int(reflex[0])
     quads = []
     for i in range(1, k - 1):
         a, b, cc = corners[r], corners[(r + i) % k], corners[(r + i + 1) % k]
         g = (a + b + cc) / 3.0
         mab, mbc, mca = 0.5 * (a + b), 0.5 * (b + cc), 0.5 * (cc + a)
         quads += [np.array([a, mab, g, mca]), np.array([b, mbc, g, mab]), np.array([cc, mca, g, mbc])]
-    return quads if all(_convex(q, n) for q in quads) else None
+    return quads
 
 
-def _face_normal(X: np.ndarray) -> np.ndarray:
-    """Newell normal (3,) of a polygon (k, 3), unit."""
-    Y = np.roll(X, -1, axis=0)
-    nv = np.array([np.sum((X[:, 1] - Y[:, 1]) * (X[:, 2] + Y[:, 2])), np.sum((X[:, 2] - Y[:, 2]) * (X[:, 0] + Y[:, 0])),
-                   np.sum((X[:, 0] - Y[:, 0]) * (X[:, 1] + Y[:, 1]))])
-    return nv / max(float(np.linalg.norm(nv)), 1e-300)
-
-
-def _convex(q: np.ndarray, n: np.ndarray) -> bool:
-    """Whether quad ``q`` (4, 3) turns the same way as normal ``n`` at every corner."""
-    e = np.roll(q, -1, axis=0) - q
-    return bool(np.all(np.cross(e, np.roll(e, -1, axis=0)) @ n > 0))
-
-
-def _centres(corners: np.ndarray, c: np.ndarray, n: np.ndarray):
-    """Centre candidates of a face: the centroid, then points from it toward each reflex corner."""
-    yield c
-    e = np.roll(corners, -1, axis=0) - corners
-    turn = np.cross(np.roll(e, 1, axis=0), e) @ n  # at corner i, between edges i-1 and i
-    for i in np.flatnonzero(turn < 0):
-        for s in (0.25, 0.5, 0.75, 0.9):
-            yield c + s * (corners[i] - c)
-
-
-
-def _quads_convex(C: np.ndarray) -> np.ndarray:
-    """Per quad (n, 4, 3) whether it is convex (every corner turns the way of its Newell normal)."""
-    Y = np.roll(C, -1, axis=1)
-    nv = np.stack([np.sum((C[..., 1] - Y[..., 1]) * (C[..., 2] + Y[..., 2]), axis=1),
-                   np.sum((C[..., 2] - Y[..., 2]) * (C[..., 0] + Y[..., 0]), axis=1),
-                   np.sum((C[..., 0] - Y[..., 0]) * (C[..., 1] + Y[..., 1]), axis=1)], axis=1)
-    e = Y - C
-    turn = np.einsum("nkd,nd->nk", np.cross(e, np.roll(e, -1, axis=1)), nv)
-    return np.all(turn > 0, axis=1)
+def _turns(X: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """How polygons ``X`` (..., k, 3) turn at each corner about normal ``n`` (..., 3): the
+    cross product of the edges into and out of corner i, along ``n``, shape (..., k);
+    positive everywhere for a convex polygon running counter-clockwise about ``n``."""
+    e = np.roll(X, -1, axis=-2) - X
+    return np.einsum("...kd,...d->...k", np.cross(np.roll(e, 1, axis=-2), e), n)
 
 
 def _split_faces(V: np.ndarray, faces) -> tuple[np.ndarray, np.ndarray]:
@@ -225,11 +186,12 @@ def _split_faces(V: np.ndarray, faces) -> tuple[np.ndarray, np.ndarray]:
         c = C.mean(axis=1, keepdims=True)
         mid = 0.5 * (C + np.roll(C, -1, axis=1))  # mid[j] on edge j → j+1
         Q = np.stack([C, mid, np.broadcast_to(c, C.shape), np.roll(mid, 1, axis=1)], axis=2)  # (n, kk, 4, 3)
-        ok = _quads_convex(C) if kk == 4 else np.ones(len(sel), bool)
+        # a non-convex quad (a dart): its centroid split leaves a sub-quad inverted
+        ok = (_turns(C, vector_areas(C)) > 0).all(axis=1) if kk == 4 else np.ones(len(sel), bool)
         parts.append(Q[ok].reshape(-1, 4, 3))
         owner.append(np.repeat(sel[ok], kk))
         rank.append(np.tile(np.arange(kk), int(ok.sum())))
-        for f in sel[~ok]:  # a non-convex quad (a dart): its centroid split leaves a sub-quad inverted
+        for f in sel[~ok]:
             qs = _split_face(V[list(faces[f])])
             parts.append(np.array(qs))
             owner.append(np.full(len(qs), f))

@@ -1,5 +1,6 @@
 """Polygon helpers for sheet outlines: area, orientation, simplicity, containment,
-the minimum-area bounding frame and fiducial marker placement.
+the minimum-area bounding frame and fiducial marker placement; and the vector area of 3D
+polygons (a formed sheet's faces).
 
 Outlines are arrays of shape ``(n, 2)`` in metres (any sequence of ``(x, y)`` pairs is
 accepted), counter-clockwise for a valid piece, without a repeated closing vertex.
@@ -25,6 +26,7 @@ __all__ = [
     "orient_ccw",
     "is_simple",
     "is_convex",
+    "vector_areas",
     "PolygonQuery",
     "points_in_polygon",
     "segments_enter_convex",
@@ -109,6 +111,13 @@ def is_convex(outline, rel_tol: float = 1e-9) -> bool:
     cross = d[:, 0] * dn[:, 1] - d[:, 1] * dn[:, 0]
     scale = float(np.ptp(a, axis=0).max()) ** 2
     return bool(np.all(cross >= -rel_tol * scale))
+
+
+def vector_areas(P: np.ndarray) -> np.ndarray:
+    """Vector areas of 3D polygons ``P`` (..., k, 3) by Newell's method: normal × area (m²),
+    shape (..., 3), the normal on the side the vertices run counter-clockwise from."""
+    c = P - P.mean(axis=-2, keepdims=True)
+    return 0.5 * np.sum(np.cross(c, np.roll(c, -1, axis=-2)), axis=-2)
 
 
 class PolygonQuery:

@@ -29,6 +29,7 @@ import numpy as np
 
 from twin.design.formfind.goals import signed_fold_angle
 from twin.design.formfind.model import Built
+from twin.stock.geometry import vector_areas
 
 __all__ = ["planarity", "face_groups", "target_distance", "residuals", "cut_polygons", "flap_polygon", "fast_check",
            "check_points", "outside_distance",
@@ -41,15 +42,15 @@ FLAP_CHAMFER = 1.0
 _TOL = 1e-6  # m, containment tolerance
 
 
-def face_groups(faces) -> list[tuple[np.ndarray, np.ndarray]]:
-    """The faces of more than three vertices grouped by vertex count: ``[(face indices (g,),
-    vertex indices (g, k))]``, what :func:`planarity` works on (the stop test asks every few
-    iterations: group once)."""
+def face_groups(faces, min_k: int = 4) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The faces of at least ``min_k`` vertices grouped by vertex count: ``[(face indices (g,),
+    vertex indices (g, k))]``; by default (no triangles) what :func:`planarity` works on (the
+    stop test asks every few iterations: group once)."""
     by_k: dict[int, list[int]] = {}
     for fi, f in enumerate(faces):
         by_k.setdefault(len(f), []).append(fi)
     return [(np.array(fis, dtype=np.int64), np.array([faces[fi] for fi in fis], dtype=np.int64))
-            for k, fis in by_k.items() if k > 3]
+            for k, fis in by_k.items() if k >= min_k]
 
 
 def planarity(P: np.ndarray, faces, groups: list | None = None) -> np.ndarray:
@@ -73,15 +74,12 @@ def planarity(P: np.ndarray, faces, groups: list | None = None) -> np.ndarray:
 def pattern_groups(built: Built) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
     """The faces' flat patterns grouped by vertex count: ``[(face indices (g,), pattern point
     indices (g, k), orientation at the start (g,): +1 / -1)]``, what :func:`tangled_faces`
-    works on."""
-    by_k: dict[int, list[int]] = {}
-    for fi, f in enumerate(built.face_pat):
-        by_k.setdefault(len(f), []).append(fi)
-    out = []
-    for fis in by_k.values():
-        idx = np.array([built.face_pat[fi] for fi in fis], dtype=np.int64)
-        out.append((np.array(fis, dtype=np.int64), idx, np.sign(_signed_area(built.P0[idx, :2]))))
-    return out
+    works on (topology and start only: cached on ``built``)."""
+    hit = getattr(built, "_pattern_groups", None)
+    if hit is None:
+        hit = built._pattern_groups = [(fis, idx, np.sign(_signed_area(built.P0[idx, :2])))
+                                       for fis, idx in face_groups(built.face_pat, min_k=3)]
+    return hit
 
 
 def _signed_area(U: np.ndarray) -> np.ndarray:
@@ -90,12 +88,12 @@ def _signed_area(U: np.ndarray) -> np.ndarray:
     return 0.5 * np.sum(x * np.roll(y, -1, axis=1) - np.roll(x, -1, axis=1) * y, axis=1)
 
 
-def tangled_faces(built: Built, P: np.ndarray, groups: list | None = None) -> np.ndarray:
+def tangled_faces(built: Built, P: np.ndarray) -> np.ndarray:
     """Indices of the faces whose flat pattern in ``P`` (N, 3) is tangled: two non-adjacent
     edges cross (a proper crossing), or its signed area has lost the sign it had at the
-    start (``built.P0``) or vanished.  ``groups``: :func:`pattern_groups` if known."""
+    start (``built.P0``) or vanished."""
     bad = []
-    for fis, idx, sgn in (pattern_groups(built) if groups is None else groups):
+    for fis, idx, sgn in pattern_groups(built):
         U = P[idx, :2]  # (g, k, 2)
         k = idx.shape[1]
         hit = (sgn != 0) & (_signed_area(U) * sgn <= 0.0)  # (a face degenerate at the start: crossings only)
@@ -120,14 +118,9 @@ def joint_bends(built: Built, P: np.ndarray) -> np.ndarray:
     pairs = _joint_faces(built)
     if not len(pairs):
         return np.zeros(0)
-    m = built.model
-    N = np.zeros((len(m.faces), 3))
+    N = np.zeros((len(built.model.faces), 3))
     for fis, idx in _face_sizes(built):
-        X = P[idx]  # (g, k, 3)
-        Y = np.roll(X, -1, axis=1)
-        N[fis] = np.stack([np.sum((X[..., 1] - Y[..., 1]) * (X[..., 2] + Y[..., 2]), axis=1),
-                           np.sum((X[..., 2] - Y[..., 2]) * (X[..., 0] + Y[..., 0]), axis=1),
-                           np.sum((X[..., 0] - Y[..., 0]) * (X[..., 1] + Y[..., 1]), axis=1)], axis=1)  # Newell
+        N[fis] = vector_areas(P[idx])
     N /= np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-300)
     return np.arccos(np.clip(np.einsum("jd,jd->j", N[pairs[:, 0]], N[pairs[:, 1]]), -1.0, 1.0))
 
@@ -136,12 +129,7 @@ def _face_sizes(built: Built) -> list[tuple[np.ndarray, np.ndarray]]:
     """The 3D faces grouped by vertex count (triangles too), cached on ``built``."""
     hit = getattr(built, "_face_sizes", None)
     if hit is None:
-        by_k: dict[int, list[int]] = {}
-        for fi, f in enumerate(built.model.faces):
-            by_k.setdefault(len(f), []).append(fi)
-        hit = [(np.array(fis, dtype=np.int64), np.array([built.model.faces[fi] for fi in fis], dtype=np.int64))
-               for fis in by_k.values()]
-        built._face_sizes = hit
+        hit = built._face_sizes = face_groups(built.model.faces, min_k=3)
     return hit
 
 

@@ -25,7 +25,7 @@ from twin.design.formfind.dynamic_relaxation import DynamicRelaxationSolver
 from twin.design.formfind.model import Built, FormModel, build
 from twin.design.formfind.projective import ProjectiveSolver, SolveResult, StopRule
 from twin.design.formfind.residuals import (concave_pieces, exact_violations, face_groups, fast_check,
-                                            outside_distance, pattern_groups, planarity, residuals, tangled_faces)
+                                            outside_distance, planarity, residuals, tangled_faces)
 from twin.design.formfind.system import GoalSystem
 from twin.errors import FormFindingError
 
@@ -114,7 +114,6 @@ def form_find(model: FormModel, solver: str = "projective", planarity_tol: float
     fgroups = face_groups(faces)
 
     concave = concave_pieces(built)
-    pgroups = pattern_groups(built)
 
     watch: StallWatch | None = None  # the fast mode's, per run
 
@@ -130,7 +129,7 @@ def form_find(model: FormModel, solver: str = "projective", planarity_tol: float
             if watch is not None:
                 watch.update(None)
             # every cut inside: the form is done when no face's flat pattern is tangled either
-            return not exact_violations(built, P, concave) and not tangled_faces(built, P, pgroups).size
+            return not exact_violations(built, P, concave) and not tangled_faces(built, P).size
         # flat, some point outside: a stall (the same pieces, not getting in) ends the run
         # early, and the escalation below strengthens their stock limit (the polygon test
         # alone, an edge across a concave outline's notch, is no stall: the stronger
@@ -174,7 +173,7 @@ def form_find(model: FormModel, solver: str = "projective", planarity_tol: float
             eng = DynamicRelaxationSolver(system)
     # converged: the solver stopped on its test (not a cap) and the thresholds hold, judged
     # with the exact polygon test whatever ``exact_residuals`` says
-    conv = bool(res.converged and inside.all() and flat and not tangled_faces(built, P, pgroups).size)
+    conv = bool(res.converged and inside.all() and flat and not tangled_faces(built, P).size)
     return FormResult(built=built, P=P, result=res, residuals=residuals(built, P, exact_boundary=exact_residuals),
                       solver=solver, converged=conv, iterations=its, seconds=time.perf_counter() - t0,
                       escalations=esc, stalls=stalls)
