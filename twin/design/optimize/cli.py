@@ -100,12 +100,12 @@ def _finish(run: Path, archive, evaluator, prefs=None, refine: int | None = None
     """Refine the front's best ``refine`` (default :data:`~twin.design.optimize.refine.DEFAULT_TOP`)
     on their settled form (unless the loop ran settled), write the report, print the summary line."""
     from twin.design.optimize.driver import pareto
-    from twin.design.optimize.refine import DEFAULT_TOP, refine_front
+    from twin.design.optimize.refine import DEFAULT_TOP, refine_front, refines
     from twin.design.optimize.report import write_report
 
     refine = DEFAULT_TOP if refine is None else refine
     ranked = pareto(archive, preferences=prefs)
-    if refine > 0 and evaluator.formfind == "fast" and ranked:  # (screened: the front is settled already)
+    if refine > 0 and ranked and refines(evaluator):
         bar, cb = _bar(min(refine, len(ranked)), "settled forms", "solution")
         try:
             refine_front(run, archive, evaluator, ranked, top=refine, progress=cb)

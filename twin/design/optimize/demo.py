@@ -42,8 +42,7 @@ def run(ctx) -> None:
         a.set_meta("evaluator", {"scene_path": ev.scene_path, "stock": ev.stock, "seed": ev.seed,
                                  "formfind_seconds": ev.formfind_seconds, "formfind": ev.formfind})
         front = pareto(a)  # ranked once: the report and the selection use the same list
-        # a fast loop's best, again on their settled form (a screened loop's front is settled already)
-        refined = refine_front(out, a, ev, front, top=REFINE_TOP) if ev.formfind == "fast" else {}
+        refined = refine_front(out, a, ev, front, top=REFINE_TOP)  # a fast loop's best, on their settled form
         report = write_report(out, a, ranked=front)
         par = json.loads((out / "pareto.json").read_text())
         res[name] = {"evaluated": par["evaluated"], "feasible": par["feasible"], "front": len(par["solutions"]),

@@ -128,8 +128,8 @@ class DesignEvaluator:
             built.  On a 48 × 20 canopy run at the end of session 4: screen 3 min 30 s, 149
             feasible; fast 3 min 27 s, 94 feasible on their fast forms (of the best 8, 7 on
             their settled forms; 1 on an earlier tree); settled 3 min 48 s, 238, but ~0.5 s
-            per candidate, over issue 5's 0.25 s median (screen keeps the fast median).  A screened candidate's ``structure.json``
-            says which form it is of (``"form"``).
+            per candidate, over issue 5's 0.25 s median (screen keeps the fast median).  A
+            screened candidate's ``structure.json`` says which form it is of (``"form"``).
         splits: let the grouping split a corrugation's lane count at a station
             (``GroupingParams.split_at``, on in ``twin design layout``).  Off by default in
             the loop: on the canopy it costs ~10–50 ms per candidate (tried on every genome

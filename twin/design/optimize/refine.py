@@ -25,11 +25,18 @@ import numpy as np
 
 from twin.design.optimize.archive import Archive, Candidate, solution_id
 
-__all__ = ["refine_front", "fidelity", "DEFAULT_TOP"]
+__all__ = ["refine_front", "refines", "fidelity", "DEFAULT_TOP"]
 
 #: how many of the ranked front :func:`refine_front` evaluates again by default
 #: (``twin design run --refine N``): ~0.5 s each on the canopy
 DEFAULT_TOP = 8
+
+
+def refines(evaluator) -> bool:
+    """Whether a loop run with ``evaluator`` has a front to refine: only a fast run's is of
+    fast forms (a screened run evaluates whatever comes near feasible on its settled form, a
+    settled run everything)."""
+    return evaluator.formfind == "fast"
 
 
 def refine_front(run: Path, archive: Archive, evaluator, ranked: list[Candidate], top: int = DEFAULT_TOP,
@@ -38,7 +45,8 @@ def refine_front(run: Path, archive: Archive, evaluator, ranked: list[Candidate]
     it) again with ``evaluator`` in the settled form-finding mode, into
     ``run/settled/<id>/``, and store the results in the archive's meta ``refined``.
 
-    A solution refined before (same archive, e.g. a resumed run) is not evaluated again.  A
+    Nothing is evaluated for a run whose front is settled already (:func:`refines`).  A
+    solution refined before (same archive, e.g. a resumed run) is not evaluated again.  A
     settled evaluation that fails is stored as infeasible with its reason, and the others go
     on.  ``progress``: optional callback ``(done, total)``.
 
@@ -49,7 +57,7 @@ def refine_front(run: Path, archive: Archive, evaluator, ranked: list[Candidate]
     run = Path(run)
     refined: dict[str, dict] = dict(archive.get_meta("refined", {}) or {})
     settled = dataclasses.replace(evaluator, formfind="settled")
-    todo = [c for c in ranked[: max(0, int(top))] if solution_id(c) not in refined]
+    todo = [c for c in ranked[: max(0, int(top))] if solution_id(c) not in refined] if refines(evaluator) else []
     for k, c in enumerate(todo):
         sid = solution_id(c)
         wd = run / "settled" / sid
