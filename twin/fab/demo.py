@@ -153,15 +153,15 @@ def run(ctx) -> None:
             # after this one still run (the failure is in the results, not hidden)
             if design_dir and Path(sel) != Path(design_dir) and (Path(design_dir) / "formfound.json").exists():
                 note = f"the selected solution cannot be fabricated ({exc}); planned the design stage's canopy instead"
-                src_label, path, db_ = "design", design_dir, None
+                src_label, path = "design", design_dir
             elif have_design:
                 note = f"the selected solution cannot be fabricated ({exc}); planned a synthetic shell instead"
-                src_label, db_ = "synthetic", None
+                src_label = "synthetic"
                 path, stock = _synthetic_solution(out, ctx.quick, ctx.seed)
             else:
                 raise
             ctx.log(f"fab: {note}")
-            ff, plan, bolts = plan_of(path, db_)
+            ff, plan, bolts = plan_of(path, None)  # (not the selection: no inventory check of its pieces)
         title = f"Cut list — {ff.scene or src_label}"
     else:
         src_label, ff, bolts = "hand-made", None, []

@@ -333,10 +333,7 @@ def plan_piece(piece_id: str, metal: str, thickness: float, cut: Sequence[Pt],
     fold_specs = [dataclasses.replace(f, strokes=rescale_strokes(f.strokes, f.length_m or 0.0, math.dist(*f.line)))
                   if f.strokes and f.length_m and abs(math.dist(*f.line) - f.length_m) > 1e-9 else f
                   for f in fold_specs]
-    poly = Polygon(cut)
-    if not poly.is_valid or poly.area <= 0:
-        raise FabricationError(f"piece {piece_id}: the flat pattern corrected for the bend allowance is not a "
-                               f"simple polygon (folds too close together for their bend zones)")
+    poly = Polygon(cut)  # simple with area > 0: flat_pattern checks every fold's result
     fold_specs_in_order = fold_specs
     fold_specs = fold_order(fold_specs)
     if stock_outline is not None:
