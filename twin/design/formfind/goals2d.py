@@ -36,33 +36,32 @@ class Regions:
     """
 
     def __init__(self, polygons: list[np.ndarray]) -> None:
-        E = max(len(p) for p in polygons)
-        R = len(polygons)
-        a = np.zeros((R, E, 2))
-        b = np.zeros((R, E, 2))
-        for r, poly in enumerate(polygons):
-            poly = np.asarray(poly, dtype=float)
-            n = len(poly)
-            a[r, :n] = poly
-            b[r, :n] = np.roll(poly, -1, axis=0)
-            a[r, n:] = poly[-1]
-            b[r, n:] = poly[-1]
-        self.a, self.b = a, b
         self.polygons = [np.asarray(p, dtype=float) for p in polygons]
+        n = np.array([len(p) for p in self.polygons], dtype=np.int64)
+        R, E = len(n), int(n.max())
+        # every polygon's vertices stacked (sum n, 2) with their region, position, neighbours
+        pts = np.concatenate(self.polygons)
+        start = np.cumsum(n) - n
+        reg = np.repeat(np.arange(R), n)
+        pos = np.arange(len(pts)) - start[reg]
+        nxt = pts[start[reg] + (pos + 1) % n[reg]]
+        prv = pts[start[reg] + (pos - 1) % n[reg]]
+        a = np.repeat(pts[start + n - 1][:, None, :], E, axis=1)
+        b = a.copy()
+        a[reg, pos] = pts
+        b[reg, pos] = nxt
+        self.a, self.b = a, b
         # reflex (notch) corners per region, padded (R, V, 2) with counts (R,)
-        refl = []
-        for poly in self.polygons:
-            d1 = poly - np.roll(poly, 1, axis=0)
-            d2 = np.roll(poly, -1, axis=0) - poly
-            turn = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
-            area = 0.5 * float(np.sum(poly[:, 0] * np.roll(poly[:, 1], -1) - np.roll(poly[:, 0], -1) * poly[:, 1]))
-            tol = 1e-9 * float(np.max(np.abs(turn), initial=0.0))
-            refl.append(poly[turn * np.sign(area) < -tol])
-        V = max(1, max(len(r) for r in refl))
-        self.reflex = np.zeros((R, V, 2))
-        self.n_reflex = np.array([len(r) for r in refl], dtype=np.int64)
-        for k, r in enumerate(refl):
-            self.reflex[k, : len(r)] = r
+        d1, d2 = pts - prv, nxt - pts
+        turn = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
+        twice = pts[:, 0] * nxt[:, 1] - nxt[:, 0] * pts[:, 1]
+        sign = np.sign([twice[s:s + k].sum() for s, k in zip(start.tolist(), n.tolist())])
+        tol = 1e-9 * np.maximum.reduceat(np.abs(turn), start)
+        refl = turn * sign[reg] < -tol[reg]
+        self.n_reflex = np.bincount(reg[refl], minlength=R).astype(np.int64)
+        self.reflex = np.zeros((R, max(1, int(self.n_reflex.max(initial=0))), 2))
+        rr = reg[refl]
+        self.reflex[rr, np.arange(len(rr)) - (np.cumsum(self.n_reflex) - self.n_reflex)[rr]] = pts[refl]
 
     def _edges(self, region: np.ndarray) -> tuple:
         """Edge data gathered for ``region`` (n,): ``ax, ay, by, slope`` (n, E) each, kept

@@ -288,44 +288,52 @@ def build(model: FormModel) -> Built:
         if np.shape(model.pattern[fi]) != (len(f), 2):
             raise FormFindingError(f"face {fi}: pattern shape {np.shape(model.pattern[fi])}, expected ({len(f)}, 2)")
     W = model.weights
-    # ---- pattern points: one per (piece, vertex)
-    key_pt: dict[tuple[int, int], int] = {}
-    acc: list[list[np.ndarray]] = []
-    pv: list[int] = []
-    face_pat = []
-    for fi, f in enumerate(faces):
-        row = []
-        for v, uv in zip(f, np.asarray(model.pattern[fi], dtype=float)):
-            k = (int(fp[fi]), v)
-            if k not in key_pt:
-                key_pt[k] = len(pv)
-                pv.append(v)
-                acc.append([])
-            acc[key_pt[k]].append(uv)
-            row.append(n3 + key_pt[k])
-        face_pat.append(tuple(row))
-    if acc:  # mean of each pattern point's face copies, in one pass
-        cnt = np.array([len(a) for a in acc], dtype=float)
-        who = np.repeat(np.arange(len(acc)), cnt.astype(np.int64))
-        uvs = np.array([uv for a in acc for uv in a], dtype=float)
-        U = np.stack([np.bincount(who, uvs[:, 0], len(acc)), np.bincount(who, uvs[:, 1], len(acc))], axis=1) / cnt[:, None]
+    # ---- pattern points: one per (piece, vertex), numbered in the order the faces first
+    # name them; face corners flattened (corner c: face ff[c], vertex fv[c], next vertex fn[c])
+    flen = np.array([len(f) for f in faces], dtype=np.int64)
+    fv = np.array([v for f in faces for v in f], dtype=np.int64)
+    ff = np.repeat(np.arange(len(faces), dtype=np.int64), flen)
+    fstart = np.cumsum(flen) - flen
+    corner = np.arange(len(fv)) - fstart[ff]
+    fn = fv[fstart[ff] + (corner + 1) % flen[ff]]
+    _, first, inv = np.unique(fp[ff] * n3 + fv, return_index=True, return_inverse=True)
+    order = np.argsort(first)
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+    pt = rank[inv]  # pattern point of each face corner
+    npt = len(order)
+    pv = fv[first[order]]  # 3D vertex of each pattern point
+    pat_piece = fp[ff[first[order]]]
+    if npt:  # mean of each pattern point's face copies (summed in face order)
+        uvs = np.concatenate([np.asarray(p, dtype=float) for p in model.pattern])
+        cnt = np.bincount(pt, minlength=npt).astype(float)
+        U = np.stack([np.bincount(pt, uvs[:, 0], npt), np.bincount(pt, uvs[:, 1], npt)], axis=1) / cnt[:, None]
     else:
         U = np.zeros((0, 2))
     P0 = np.zeros((n3 + len(U), 3))
     P0[:n3] = X
     P0[n3:, :2] = U
-    piece_points = [[] for _ in range(npc)]
-    for (pc, _v), k in key_pt.items():
-        piece_points[pc].append(n3 + k)
+    rows = (n3 + pt).tolist()
+    face_pat = [tuple(rows[s:s + k]) for s, k in zip(fstart.tolist(), flen.tolist())]
+    by_piece = np.argsort(pat_piece, kind="stable")
+    piece_points = [(n3 + ks).tolist() for ks in np.split(by_piece, np.cumsum(np.bincount(pat_piece, minlength=npc))[:-1])]
     for pc, pts in enumerate(piece_points):
         if not pts:
             raise FormFindingError(f"piece {model.pieces[pc].piece_id}: has no faces in the mesh")
-        pts.sort()
-    # ---- edges → folds (same piece) and joints (two pieces)
-    edge_faces: dict[tuple[int, int], list[tuple[int, int, int]]] = {}
-    for fi, f in enumerate(faces):
-        for a, b in zip(f, f[1:] + f[:1]):
-            edge_faces.setdefault(_edge_key(a, b), []).append((fi, a, b))
+    key_pt = dict(zip(zip(pat_piece.tolist(), pv.tolist()), range(npt)))
+    # ---- edges → folds (same piece) and joints (two pieces), in the order the faces first
+    # name them; an edge's first corner gives its direction (i, j) and face a
+    lo, hi = np.minimum(fv, fn), np.maximum(fv, fn)
+    _, efirst, einv, ecount = np.unique(lo * n3 + hi, return_index=True, return_inverse=True, return_counts=True)
+    if ecount.size and ecount.max() > 2:
+        c = int(efirst[ecount > 2].min())
+        raise FormFindingError(f"edge {(int(lo[c]), int(hi[c]))}: shared by {int(ecount[einv[c]])} faces "
+                               "(a sheet edge joins at most two)")
+    # the second corner of each shared edge: the later of its two corners
+    second = np.zeros(len(efirst), dtype=np.int64)
+    np.maximum.at(second, einv, np.arange(len(fv)))
+    shared = np.flatnonzero(ecount == 2)
+    shared = shared[np.argsort(efirst[shared])]
     fold_targets = {_edge_key(*k): float(v) for k, v in model.fold_angles.items()}
     fold_signs = {_edge_key(*k): float(v) for k, v in model.fold_signs.items()}
     flap_side = {_edge_key(*k): int(v) for k, v in model.flap_side.items()}
@@ -333,16 +341,14 @@ def build(model: FormModel) -> Built:
     folds: list[Fold] = []
     joints: list[Joint] = []
     area2_of: dict[int, float] = {}  # twice the signed pattern area per face
-    for e, lst in edge_faces.items():
-        if len(lst) > 2:
-            raise FormFindingError(f"edge {e}: shared by {len(lst)} faces (a sheet edge joins at most two)")
-        if len(lst) != 2:
-            continue
-        (fa, i, j), (fb, _, _) = lst
-        if fp[fa] == fp[fb]:
+    fpl = fp.tolist()
+    for fa, i, j, fb in zip(ff[efirst[shared]].tolist(), fv[efirst[shared]].tolist(), fn[efirst[shared]].tolist(),
+                            ff[second[shared]].tolist()):
+        e = _edge_key(i, j)
+        if fpl[fa] == fpl[fb]:
             wa = _wing(X, faces[fa], i, j)
             wb = _wing(X, faces[fb], i, j)
-            fo = Fold(i=i, j=j, a=wa, b=wb, fa=fa, fb=fb, piece=int(fp[fa]),
+            fo = Fold(i=i, j=j, a=wa, b=wb, fa=fa, fb=fb, piece=fpl[fa],
                       target=fold_targets.get(e), sign=0.0)
             if fo.target is not None:
                 fo.sign = float(np.sign(fo.target))
@@ -352,7 +358,7 @@ def build(model: FormModel) -> Built:
                 fo.sign = _fold_sign(X, fo)
             folds.append(fo)
         else:
-            pa, pb = int(fp[fa]), int(fp[fb])
+            pa, pb = fpl[fa], fpl[fb]
             ka = (n3 + key_pt[(pa, i)], n3 + key_pt[(pa, j)])
             kb = (n3 + key_pt[(pb, i)], n3 + key_pt[(pb, j)])
             owner = flap_side.get(e, min(pa, pb))
@@ -385,9 +391,6 @@ def build(model: FormModel) -> Built:
                 flap_edges[jn.piece_a].append((jn.pat_a[0], jn.pat_a[1], jn.width, jn.side))
             if jn.flap_piece in (jn.piece_b, -1):
                 flap_edges[jn.piece_b].append((jn.pat_b[1], jn.pat_b[0], jn.width, jn.side_b))
-    pat_piece = np.zeros(len(U), dtype=np.int64)
-    for pc, pts in enumerate(piece_points):
-        pat_piece[np.asarray(pts) - n3] = pc
     # ---- goal groups
     groups: list[G.GoalGroup] = []
     by_k: dict[int, list[int]] = {}
@@ -438,24 +441,24 @@ def build(model: FormModel) -> Built:
         groups.append(G.EdgeMatch(idx=np.array([jn.pat_a + jn.pat_b for jn in joints]),
                                   weight=W.edge_match, name="edge_match"))
     # ---- line ratios: a boundary pattern point between two collinear neighbours
-    boundary = []
+    fpat_of: list[list[tuple[int, ...]]] = [[] for _ in range(npc)]
+    for fi in range(len(faces)):
+        fpat_of[fpl[fi]].append(face_pat[fi])
+    boundary = [_boundary_cycle(fpat) for fpat in fpat_of]
+    # each boundary point with its neighbours (a, m, b); collinear ones (to 1e-6 of the chord)
+    trio = np.array([(cyc[t - 1], cyc[t], cyc[(t + 1) % len(cyc)]) for cyc in boundary for t in range(len(cyc))],
+                    dtype=np.int64).reshape(-1, 3)
+    pa, pm, pb = P0[trio[:, 0], :2], P0[trio[:, 1], :2], P0[trio[:, 2], :2]
+    ab, am = pb - pa, pm - pa
+    L = np.hypot(ab[:, 0], ab[:, 1])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cross = np.abs(ab[:, 0] * am[:, 1] - ab[:, 1] * am[:, 0]) / L
     lr_idx, lr_r = [], []
-    for pc in range(npc):
-        fpat = [face_pat[fi] for fi in range(len(faces)) if fp[fi] == pc]
-        cyc = _boundary_cycle(fpat)
-        boundary.append(cyc)
-        for t in range(len(cyc)):
-            a, m, b = cyc[t - 1], cyc[t], cyc[(t + 1) % len(cyc)]
-            pa, pm, pb = P0[a, :2], P0[m, :2], P0[b, :2]
-            ab = pb - pa
-            L = float(np.hypot(*ab))
-            if L <= 0:
-                continue
-            cross = abs(ab[0] * (pm - pa)[1] - ab[1] * (pm - pa)[0]) / L
-            r = float(np.dot(pm - pa, ab) / L**2)
-            if cross < 1e-6 * max(L, 1e-3) and 0.0 < r < 1.0:
-                lr_idx.append((a, m, b))
-                lr_r.append(r)
+    for t in np.flatnonzero((L > 0) & (cross < 1e-6 * np.maximum(L, 1e-3))).tolist():
+        r = float(np.dot(am[t], ab[t]) / float(L[t]) ** 2)  # one dot product per ratio: its rounding kept
+        if 0.0 < r < 1.0:
+            lr_idx.append(tuple(trio[t].tolist()))
+            lr_r.append(r)
     if lr_idx and W.line_ratio > 0:
         groups.append(G.LineRatio(idx=np.array(lr_idx), weight=W.line_ratio, ratio=np.array(lr_r),
                                   name="line_ratio"))
