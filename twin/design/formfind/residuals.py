@@ -31,7 +31,8 @@ from twin.design.formfind.goals import signed_fold_angle
 from twin.design.formfind.model import Built
 from twin.stock.geometry import vector_areas
 
-__all__ = ["planarity", "face_groups", "target_distance", "residuals", "cut_polygons", "flap_polygon", "fast_check",
+__all__ = ["planarity", "face_groups", "target_distance", "residuals", "cut_polygons", "flap_polygon", "flap_corners",
+           "fast_check",
            "check_points", "outside_distance",
            "concave_pieces", "exact_violations", "tangled_faces", "pattern_groups", "joint_bends", "FLAP_CHAMFER"]
 
@@ -178,42 +179,72 @@ def flap_polygon(a: np.ndarray, b: np.ndarray, width: float, side: float) -> np.
     return np.array([a, b, b + width * n - c * t, a + width * n + c * t])
 
 
+def flap_corners(built: Built, P: np.ndarray) -> np.ndarray:
+    """Every piece's overlap flaps (:func:`flap_polygon` each, the same numbers), piece by
+    piece in ``built.flap_edges`` order: shape (f, 4, 2)."""
+    _, _, ia, ib, w, sd, _ = _flap_index(built)
+    a, b = P[ia, :2], P[ib, :2]
+    t = b - a
+    L = np.hypot(t[:, 0], t[:, 1])
+    t = t / L[:, None]
+    n = np.stack([-t[:, 1], t[:, 0]], axis=1) * sd[:, None]
+    c = np.minimum(FLAP_CHAMFER * w, 0.45 * L)[:, None]
+    wn = w[:, None] * n
+    return np.stack([a, b, b + wn - c * t, a + wn + c * t], axis=1)
+
+
 def cut_polygons(built: Built, P: np.ndarray):
     """Per piece the shapely polygon of its cut outline: faces' union plus overlap flaps."""
 
     memo = getattr(built, "_cut_memo", None)  # the stop test, the residuals and the record ask alike
     if memo is not None and memo[0].shape == P.shape and np.array_equal(memo[0], P):
         return memo[1]
-    out = [_cut_polygon(built, P, pc) for pc in range(len(built.model.pieces))]
+    out = _cut_polygons(built, P, range(len(built.model.pieces)))
     built._cut_memo = (np.array(P, copy=True), out)
     return out
 
 
-def _cut_polygon(built: Built, P: np.ndarray, pc: int):
-    """The cut polygon of piece ``pc`` (see :func:`cut_polygons`): the polygon of its pattern's
+def _cut_polygons(built: Built, P: np.ndarray, pieces) -> list:
+    """The cut polygons of ``pieces`` (see :func:`cut_polygons`): the polygon of each pattern's
     boundary cycle (the faces' union where that is not a valid polygon) and its flaps."""
+    import shapely
     from shapely.geometry import Polygon
     from shapely.ops import unary_union
 
-    cyc = built.boundary[pc]
-    body = Polygon(P[cyc, :2]) if len(cyc) >= 3 else None
-    if body is None or not body.is_valid:  # faces overlap or fold over: their union
-        fp = np.asarray(built.model.face_piece)
-        polys = [Polygon(P[list(built.face_pat[fi]), :2]) for fi in np.flatnonzero(fp == pc)]
-        body = unary_union([p if p.is_valid else p.buffer(0) for p in polys])
-    if not built.flap_edges[pc]:
+    pieces = [int(pc) for pc in pieces]
+    if not pieces:
+        return []
+    cyc = [built.boundary[pc] for pc in pieces]
+    ring = [k for k, c in enumerate(cyc) if len(c) >= 3]
+    body = [None] * len(pieces)
+    if ring:  # every boundary cycle's polygon in one call
+        polys = shapely.polygons(shapely.linearrings(
+            P[np.concatenate([cyc[k] for k in ring]), :2], indices=np.repeat(np.arange(len(ring)), [len(cyc[k]) for k in ring])))
+        for k, poly, ok in zip(ring, polys, shapely.is_valid(polys)):
+            body[k] = poly if ok else None
+    fp = np.asarray(built.model.face_piece)
+    for k, pc in enumerate(pieces):
+        if body[k] is None:  # faces overlap or fold over: their union
+            polys = [Polygon(P[list(built.face_pat[fi]), :2]) for fi in np.flatnonzero(fp == pc)]
+            body[k] = unary_union([p if p.is_valid else p.buffer(0) for p in polys])
+    n = np.array([len(lst) for lst in built.flap_edges], dtype=np.int64)
+    if not n.any():
         return body
-    parts = [body]
-    for (ia, ib, w, sd) in built.flap_edges[pc]:
-        parts.append(Polygon(flap_polygon(P[ia, :2], P[ib, :2], w, sd)))
-    return unary_union(parts)
+    flaps = shapely.polygons(flap_corners(built, P))
+    start = np.cumsum(n) - n
+    out = []
+    for k, pc in enumerate(pieces):
+        s, m = int(start[pc]), int(n[pc])
+        out.append(shapely.union_all([body[k], *flaps[s:s + m]]) if m else body[k])
+    return out
 
 
-def check_points(built: Built, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The points the vertex test checks: every pattern point and the two outer corners of
-    every overlap flap, ``(q (m, 2) m, piece (m,) int)``."""
+def _flap_index(built: Built) -> tuple:
+    """``(pattern points (p,), their pieces (p,), flap ends a, b (f,), widths (f,), sides (f,),
+    pieces (f,))``, the flaps piece by piece in ``built.flap_edges`` order (topology only:
+    gathered once per build, the stop test asks every few iterations)."""
     idx = getattr(built, "_fast_idx", None)
-    if idx is None:  # gathered once per build: the stop test asks every few iterations
+    if idx is None:
         pts = np.arange(built.n3, len(built.P0))
         pc = np.zeros(len(pts), dtype=np.int64)
         for k, pp in enumerate(built.piece_points):
@@ -223,7 +254,13 @@ def check_points(built: Built, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
                np.array([f[2] for f in fl], dtype=float), np.array([f[3] for f in fl], dtype=float),
                np.array([f[4] for f in fl], dtype=np.int64))
         built._fast_idx = idx
-    pts, pc, ia, ib, w, sd, owner = idx
+    return idx
+
+
+def check_points(built: Built, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The points the vertex test checks: every pattern point and the two outer corners of
+    every overlap flap, ``(q (m, 2) m, piece (m,) int)``."""
+    pts, pc, ia, ib, w, sd, owner = _flap_index(built)
     if not len(ia):
         return P[pts, :2], pc
     a = P[ia, :2]
@@ -300,7 +337,8 @@ def exact_violations(built: Built, P: np.ndarray, pieces=None) -> list[int]:
     if pieces is None:
         cuts = cut_polygons(built, P)
         return [pc for pc in range(len(m.pieces)) if not allowed[pc].contains(cuts[pc])]
-    return [int(pc) for pc in pieces if not allowed[int(pc)].contains(_cut_polygon(built, P, int(pc)))]
+    pieces = [int(pc) for pc in pieces]
+    return [pc for pc, cut in zip(pieces, _cut_polygons(built, P, pieces)) if not allowed[pc].contains(cut)]
 
 
 def residuals(built: Built, P: np.ndarray, exact_boundary: bool = True) -> dict:
