@@ -249,7 +249,7 @@ def to_record(res: FormResult, scene: str = "", keys: list[str] | None = None,
     from shapely.geometry import Polygon
     from shapely.geometry.polygon import orient
 
-    from twin.design.formfind.residuals import cut_polygons, flap_polygon
+    from twin.design.formfind.residuals import cut_polygons, flap_corners
     from twin.records.formfind import FormFound, FormFoundPiece
 
     b, P = res.built, res.P
@@ -264,17 +264,18 @@ def to_record(res: FormResult, scene: str = "", keys: list[str] | None = None,
         ths = signed_fold_angle(P[fi4[:, 0]], P[fi4[:, 1]], P[fi4[:, 2]], P[fi4[:, 3]]).tolist()
         for f, th in zip(b.folds, ths):
             folds_by_piece.setdefault(f.piece, []).append((f, th))
-    key_pt = {}
-    for pc, pts in enumerate(b.piece_points):
-        for p in pts:
-            key_pt[(pc, int(b.point_vertex[p - b.n3]))] = p
+    pv = b.point_vertex.tolist()
+    key_pt = {(pc, pv[p - b.n3]): p for pc, pts in enumerate(b.piece_points) for p in pts}
 
-    def r2(x):
-        return (round(float(x[0]), 7), round(float(x[1]), 7))
+    def r2(xy):
+        return tuple((round(x, 7), round(y, 7)) for x, y in xy)
 
     PL = P.tolist()  # rounded point rows, each made once
     R2 = [(round(x, 7), round(y, 7)) for x, y, _ in PL]
     R3 = [(round(x, 7), round(y, 7), round(z, 7)) for x, y, z in PL[: b.n3]]
+    flaps = [r2(c) for c in flap_corners(b, P).tolist()]  # piece by piece, in flap_edges order
+    nflap = np.cumsum([0] + [len(lst) for lst in b.flap_edges]).tolist()
+    faces_of = np.split(np.argsort(fp, kind="stable"), np.cumsum(np.bincount(fp, minlength=len(m.pieces)))[:-1])
 
     pieces = []
     for pc, ps in enumerate(m.pieces):
@@ -282,7 +283,7 @@ def to_record(res: FormResult, scene: str = "", keys: list[str] | None = None,
         if cut.geom_type != "Polygon":
             cut = max(cut.geoms, key=lambda g: g.area)
         cut = orient(Polygon(cut.exterior), 1.0)
-        fis = np.flatnonzero(fp == pc)
+        fis = faces_of[pc].tolist()
         fl, kinds, angs = [], [], []
         for f, th in folds_by_piece.get(pc, []):
             a, c = key_pt[(pc, f.i)], key_pt[(pc, f.j)]
@@ -293,12 +294,11 @@ def to_record(res: FormResult, scene: str = "", keys: list[str] | None = None,
         pieces.append(FormFoundPiece(
             piece_id=(piece_ids[pc] if piece_ids else ps.piece_id),
             key=(keys[pc] if keys else ps.piece_id),
-            cut_outline=tuple(r2(x) for x in np.asarray(cut.exterior.coords)[:-1]),
+            cut_outline=r2(np.asarray(cut.exterior.coords)[:-1].tolist()),
             fold_lines=tuple(fl), fold_kinds=tuple(kinds), fold_angles=tuple(angs),
             faces_3d=tuple(tuple(R3[v] for v in m.faces[fi]) for fi in fis),
             faces_2d=tuple(tuple(R2[v] for v in b.face_pat[fi]) for fi in fis),
-            flaps=tuple(tuple(r2(x) for x in flap_polygon(P[a, :2], P[c, :2], w, sd))
-                        for (a, c, w, sd) in b.flap_edges[pc]),
+            flaps=tuple(flaps[nflap[pc]:nflap[pc + 1]]),
         ))
     resid = {k: v for k, v in res.residuals.items()}
     return FormFound(
