@@ -51,7 +51,11 @@ its flank length ``sqrt(w_half_pitch^2 + h^2)``.  Where the stock is too narrow 
 flank, the flank is built from ``lanes`` strips side by side (a strip split lengthwise,
 ``"flat"`` seams between the lanes, lapped and bolted): each lane is ``1/lanes`` of the flank's
 width and rise, and the corrugation keeps its full depth — unlike branching, which divides
-it.
+it.  A corrugation split at a station (:func:`strips_for`'s ``splits``) is built one way up
+to the station and another from there on; where the branch count changes there (a branch
+transition), the wider part's strips carry a ``transition_length`` (:func:`transition_length`):
+the piece meeting the transition keeps that long a face free of fold lines, which the mesh
+graph folds into a fan down to the narrower part's cross-section.
 """
 
 from __future__ import annotations
@@ -63,7 +67,9 @@ import numpy as np
 from twin.constants import GRAVITY
 from twin.records.design import DesignScene, GroupingParams, StripSpec
 
-__all__ = ["SurfaceAnalysis", "analyse", "strips_for", "neighbours", "transitions", "seam_offset", "piece_depth_factor", "REFERENCE_SHEET",
+__all__ = ["SurfaceAnalysis", "analyse", "strips_for", "neighbours", "transitions", "split_part", "branch_changes",
+           "transition_length", "TRANSITION_RAMP_DEG",
+           "seam_offset", "piece_depth_factor", "REFERENCE_SHEET",
            "DEPTH_RULE_SOURCE"]
 
 #: The sheet the strip widths are computed for: (E Pa, t m, density kg/m^3) — 1 mm galvanised steel.
@@ -274,19 +280,43 @@ def strips_for(scene: DesignScene, an: SurfaceAnalysis, branching: list[int] | t
             right = "flat"
         else:
             right = "ridge" if side == 0 else "valley"
-        start, end, joined = 0.0, stations[-1], (False, False)
+        start, end, joined, ramp = 0.0, stations[-1], (False, False), 0.0
         if part:
-            ts = float(np.interp(splits[parent][0], an.a, stations))
+            a_s = splits[parent][0]
+            ts = float(np.interp(a_s, an.a, stations))
             if part < 0:
                 end, joined = ts, (False, True)
             else:
                 start, joined = ts, (True, False)
+            k_other = int(splits[parent][1]) if part < 0 else branching[parent]
+            if kb < k_other:  # the wider part of a branch split
+                ramp = transition_length(float(np.interp(a_s, an.a, an.depth)), kb, k_other)
         specs.append(StripSpec(
             index=idx, corrugation=sub_index, side=side, parent=parent, length=end,
             stations=stations, widths=widths, depths=h, seam_b=(b0, b1), seam_kinds=(left, right),
             long_side=long_side, reference_stiffness=E * t, lane=ln, lanes=m, start=start, joined=joined,
+            transition_length=ramp,
         ))
     return specs
+
+
+#: The steepest ramp of a branch transition's fan (deg): the wider part's end face takes a
+#: seam from its own ridge height down to the narrower part's valley (or the reverse) over
+#: :func:`transition_length`.  Measured with ``max_lanes=1`` (canopy at 6, 8 and 10
+#: corrugations, saddle, vault3; fast and settled form-finding): at 45 deg the canopy's fan
+#: folds came out bent the other way (fold errors 230-285 deg at 8 and 10 corrugations); at
+#: 30 deg all converge and the worst fold error at 10 corrugations is 28 deg; at 20 deg the
+#: canopy at 10 corrugations has no layout (the pieces meeting a transition must be longer).
+TRANSITION_RAMP_DEG = 30.0
+
+
+def transition_length(depth: float, k_wide: int, k_narrow: int, ramp_deg: float = TRANSITION_RAMP_DEG) -> float:
+    """How long (m) the wider part's end face must be at a branch transition of a corrugation
+    ``depth`` deep (unbranched, m) from ``k_wide`` to ``k_narrow`` branches: a seam moves
+    across the face by at most half of both parts' depths (a ridge of the wide part, ``+h_w /
+    2``, that is a valley of the narrow one, ``-h_n / 2``), and no steeper than ``ramp_deg``."""
+    dz = 0.5 * (depth / k_wide + depth / k_narrow)
+    return float(dz / np.tan(np.radians(ramp_deg)))
 
 
 def neighbours(specs: list[StripSpec] | tuple[StripSpec, ...]) -> tuple[list[list[int]], list[list[int]]]:
@@ -352,6 +382,30 @@ def transitions(specs: list[StripSpec] | tuple[StripSpec, ...]) -> list[tuple[in
                 lo, hi = max(a.seam_b[0], b.seam_b[0]), min(a.seam_b[1], b.seam_b[1])
                 if hi > lo + 1e-12:
                     out.append((i, j, lo, hi))
+    return out
+
+
+def split_part(spec: StripSpec) -> int:
+    """Which part of a split corrugation ``spec`` is in: -1 before the split station, +1
+    from it onward, 0 not split."""
+    return -1 if spec.joined[1] else (1 if spec.joined[0] else 0)
+
+
+def branch_changes(specs: list[StripSpec] | tuple[StripSpec, ...]) -> dict[int, int]:
+    """The corrugations split at a station whose branch count changes there (a depth jump:
+    one corrugation into several of the same total width, or the reverse): ``{parent:
+    wide part}``, the part (-1 before the split, +1 after it) built from fewer branches,
+    whose end faces at the transition take the narrower part's cross-section.  A split that
+    changes only the lane count keeps its cross-section and is not in it."""
+    count: dict[tuple[int, int], set[int]] = {}
+    for sp in specs:
+        if split_part(sp):
+            count.setdefault((sp.parent, split_part(sp)), set()).add(sp.corrugation)
+    out = {}
+    for (c, part), subs in count.items():
+        other = count.get((c, -part), set())
+        if part < 0 and other and len(subs) != len(other):
+            out[c] = -1 if len(subs) < len(other) else 1
     return out
 
 

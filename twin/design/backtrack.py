@@ -421,9 +421,11 @@ def _req1(sa, t: float, f: float) -> float:
 def _placed_records(search: _Search) -> list[list[PlacedPiece]]:
     c, o, rules = search.cand, search.opts, search.rules
     joints = [[pl.t + pl.ell - rules.overlap / 2 for pl in strip[:-1]] for strip in search.strips]
-    # a split's transition joints are joints on the neighbouring strips' seams too
-    ends = [([sp.start] if sp.joined[0] else []) + ([sp.length] if sp.joined[1] else []) for sp in search.specs]
-    side_joints = [[sorted(j for k in nb for j in joints[k] + ends[k]) for nb in (search.left[s], search.right[s])]
+    # staggering: the neighbours' joints in their strips are this piece's fold lines; a
+    # split's transition joint is not (the mesh graph puts a side vertex where it meets a
+    # neighbour): paired in order with the other side's joints it would skew the fold lines
+    # (a canopy piece's fold ran 0.25 m oblique to a neighbour corrugation's split station)
+    side_joints = [[sorted(j for k in nb for j in joints[k]) for nb in (search.left[s], search.right[s])]
                    for s in range(len(search.specs))]
     out = []
     for s, strip in enumerate(search.strips):
@@ -455,6 +457,11 @@ def _placed_records(search: _Search) -> list[list[PlacedPiece]]:
             m0 = f0 + (rules.overlap / 2 if k > 0 else 0.0)
             m1 = f1 - (rules.overlap / 2 if k < len(strip) - 1 else 0.0)
             fst = spaced_folds(fst, m0, m1, rules.min_fold_gap)
+            if spec.transition_length > 0.0:  # a branch transition's fan face: no fold line in it
+                if spec.joined[1] and k == len(strip) - 1:
+                    fst = [f for f in fst if max(f) <= spec.length - spec.transition_length]
+                elif spec.joined[0] and k == 0:
+                    fst = [f for f in fst if min(f) >= spec.start + spec.transition_length]
             lines = []
             for tl, tr in fst:
                 pa = _lerp(ll, ul, (tl - t0) / L)

@@ -113,8 +113,10 @@ class DesignInputs:
 
 
 def plot_layout(layout, graph, path: Path, title: str = "") -> Path:
-    """The 2D layout picture (PNG): strips side by side, unrolled, pieces coloured by metal."""
+    """The 2D layout picture (PNG): strips side by side, unrolled, pieces coloured by metal,
+    with the graph's fold lines (staggering and a branch transition's fan) when it is given."""
     import matplotlib
+    import numpy as np
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -128,10 +130,10 @@ def plot_layout(layout, graph, path: Path, title: str = "") -> Path:
     fig_w = min(24.0, 2.0 + 1.6 * sum(widths) + 0.2 * len(specs))
     fig_h = min(16.0, 2.0 + 2.2 * max(sp.length for sp in specs))
     fig, ax = plt.subplots(figsize=(fig_w, fig_h), dpi=90)
-    fold_kind = {}
+    folds_of: dict[int, list] = {}  # piece -> its fold edges (staggering and a transition's fan)
     if graph is not None:
         for f in graph.fold_edges:
-            fold_kind[(graph.vertex_piece[f.v0], f.v0)] = f.kind
+            folds_of.setdefault(graph.vertex_piece[f.v0], []).append(f)
     keys = list(graph.pieces) if graph is not None else []
     for s, row in enumerate(layout.strips):
         cx = x0[s] + widths[s] / 2
@@ -143,14 +145,23 @@ def plot_layout(layout, graph, path: Path, title: str = "") -> Path:
                                  hatch="//" if p.mirrored else None, alpha=0.9))
             ax.text(cx, 0.5 * (y0 + y1), p.key, ha="center", va="center", fontsize=5, rotation=90)
             pi = keys.index(p.key) if p.key in keys else None
-            kinds = [k for (pp, _), k in fold_kind.items() if pp == pi] if pi is not None else []
-            for j, (tl, tr) in enumerate(p.fold_stations):
-                kind = kinds[j] if j < len(kinds) else "mountain"
-                fl = (tl - y0) / max(p.length, 1e-9)
-                fr = (tr - y0) / max(p.length, 1e-9)
-                wl = (1 - fl) * w0 + fl * w1
-                wr = (1 - fr) * w0 + fr * w1
-                ax.plot([cx - wl / 2, cx + wr / 2], [tl, tr], color="red" if kind == "mountain" else "blue",
+            if pi is not None:  # the graph's folds, from the piece frame into the picture's trapezoid
+                import cv2
+
+                H = cv2.getPerspectiveTransform(np.asarray(p.quad, np.float32), np.asarray(poly, np.float32))
+                lines = [(np.asarray([graph.vertices_2d[f.v0], graph.vertices_2d[f.v1]], float), f.kind)
+                         for f in folds_of.get(pi, [])]
+                lines = [(cv2.perspectiveTransform(ab[None].astype(np.float64), H)[0], k) for ab, k in lines]
+            else:
+                lines = []
+                for tl, tr in p.fold_stations:
+                    fl = (tl - y0) / max(p.length, 1e-9)
+                    fr = (tr - y0) / max(p.length, 1e-9)
+                    wl = (1 - fl) * w0 + fl * w1
+                    wr = (1 - fr) * w0 + fr * w1
+                    lines.append((np.array([[cx - wl / 2, tl], [cx + wr / 2, tr]]), "mountain"))
+            for ab, kind in lines:
+                ax.plot(ab[:, 0], ab[:, 1], color="red" if kind == "mountain" else "blue",
                         ls="-" if kind == "mountain" else "--", lw=1.0)
         ax.text(cx, -0.08, f"{s}", ha="center", va="top", fontsize=6)
     for m, c in METAL_COLOURS.items():

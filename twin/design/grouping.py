@@ -12,12 +12,12 @@ tried; a strip that fails jumps back to the slot of its left neighbour it depend
 (back-jumping).  A corrugation that cannot be completed within its budgets is built in
 lanes or *branched* (one corrugation into several of the same total width, narrower and
 shallower) and searched again; with ``params.split_at`` it may also change its lane count
-at a station (:func:`twin.design.analysis.strips_for`).  The ranked search is incomplete
-on purpose (it fails fast); before giving up, a complete backtracking pass (every fitting
-option, no retry limits) runs within a node budget (:func:`search` always, :func:`group`
-with ``params.complete_nodes`` > 0); when nothing helps, :class:`DesignInfeasible` names
-the deficit.  After the first complete corrugation the
-search goes on as branch and bound for a node budget, then a swap pass replaces pieces by
+or its branch count at a station (:func:`twin.design.analysis.strips_for`, :func:`_plans`).
+The ranked search is incomplete on purpose (it fails fast); before giving up, a complete
+backtracking pass (every fitting option, no retry limits) runs within a node budget
+(:func:`search` always, :func:`group` with ``params.complete_nodes`` > 0); when nothing
+helps, :class:`DesignInfeasible` names the deficit.  After the first complete corrugation
+the search goes on as branch and bound for a node budget, then a swap pass replaces pieces by
 cheaper unused ones that fit the same slot.  Everything is deterministic for a seed (node
 budgets, not time limits); restarts (``params.restarts``) try other first pieces and
 tie-breaks and keep the cheapest.
@@ -137,21 +137,29 @@ def _plans(configs: list[tuple[int, int]], params: GroupingParams) -> list[tuple
 
     The whole-length configurations in order (lanes before branching, since lanes keep the
     depth), and with ``params.split_at`` after the unbranched ones the splits at a station:
-    the corrugation built with one lane count up to span parameter ``a`` and another from
-    there onward (wide pieces where they fit, narrow ones where the stock forces it, in
-    either direction), at each ``a`` of ``split_at`` in turn.  A split keeps the branch
-    count, so the depth is continuous across its transition joint.
+    the corrugation built one way up to span parameter ``a`` and another from there onward
+    (wide pieces where they fit, narrow ones where the stock forces it, in either
+    direction), at each ``a`` of ``split_at`` in turn.  First the lane splits, which keep
+    the branch count, so the depth is continuous across the transition joint; then the
+    branch splits (the paper's branching: one corrugation into ``k2`` of the same total
+    width, or the reverse, unlaned; the branch counts a multiple of one another, so every
+    seam of the wider part runs on across the transition), which change the depth there
+    and fold the wider part's end faces into a fan (:mod:`twin.design.meshgraph`).  A
+    branch split needs the strip widths of the lane split with the same product, but no
+    lengthwise (flat) seams: it is what fills where ``max_lanes`` is 1, or where the
+    lanes' side-by-side pieces do not.
     """
     out: list[tuple[int, int, tuple | None]] = []
+    lanes = sorted({m for k, m in configs if k == 1})
+    ks = sorted({k for k, m in configs})
+    at = [float(a) for a in params.split_at if 0.0 < float(a) < 1.0]
     for k, m in configs:
         out.append((k, m, None))
-        if k == 1 and m == max(mm for kk, mm in configs if kk == 1):
-            lanes = sorted({mm for kk, mm in configs if kk == 1})
-            for a in params.split_at:
-                for m1 in lanes:
-                    for m2 in lanes:
-                        if m1 != m2 and 0.0 < float(a) < 1.0:
-                            out.append((1, m1, (float(a), 1, m2)))
+        if k == 1 and m == lanes[-1]:
+            out += [(1, m1, (a, 1, m2)) for a in at for m1 in lanes for m2 in lanes if m1 != m2]
+            pairs = sorted(((k1, k2) for k1 in ks for k2 in ks if k1 != k2 and max(k1, k2) % min(k1, k2) == 0),
+                           key=lambda p: (p[0] > p[1], max(p), p))
+            out += [(k1, 1, (a, k2, 1)) for a in at for k1, k2 in pairs]
     return out
 
 

@@ -38,10 +38,24 @@ From a :class:`Layout` (the grouping's matrix) and its scene:
   transition end puts on a strip beside it, at that strip's own station of a_s — is placed
   at a_s with the depth averaged over all strips on its seam there, and pairs across the
   seam by the split, not by station: both sides of each transition joint coincide;
+* a split that changes the branch count (a *branch transition*: one corrugation into k2 of
+  the same total width, or the reverse) changes the cross-section there: the vertices at
+  the station take the narrower part's (its depth, its ridges and valleys: a ridge of the
+  wide part may run on as a valley), and the wider piece's end face, whose end edge now has
+  a vertex at each of the narrower part's seams, is cut by diagonal folds into a fan from
+  its far corner on the flank's valley side (:func:`_fan`): triangles between the end
+  edge's vertices plus the rest of the face on each side, each planar where the whole face
+  cannot be (two planar faces that share a seam and start from collinear edges are
+  coplanar, so the narrower part could never fold from a straight edge).  A fan fold's kind
+  and target angle are the bend the placement gives it (:func:`fold_bends`); the grouping
+  keeps staggering fold lines out of that face for ``StripSpec.transition_length`` so that it
+  ramps gently;
 * anchors are the vertices on supported surface edges.
 """
 
 from __future__ import annotations
+
+from dataclasses import replace
 
 import numpy as np
 
@@ -78,7 +92,7 @@ def _surface_of(scene: DesignScene) -> tuple:
 
 def build_mesh_graph(layout: Layout, scene: DesignScene, outlines: dict[str, tuple] | None = None) -> MeshGraph:
     """The :class:`MeshGraph` of ``layout`` on ``scene`` (``outlines``: piece id → stock outline)."""
-    from twin.design.analysis import neighbours, seam_offset, transitions
+    from twin.design.analysis import branch_changes, neighbours, seam_offset, split_part, transitions
 
     ss, a_grid, tree, n_grid = _surface_of(scene)
     specs = layout.specs
@@ -109,6 +123,10 @@ def build_mesh_graph(layout: Layout, scene: DesignScene, outlines: dict[str, tup
                                     for o in nb if any(specs[o].joined)}))
                    for nb in (lefts[s], rights[s])] for s in range(S)]
     a_cuts = sorted(a_split.values())
+    wide = branch_changes(specs)  # corrugations whose branch count changes at their split
+
+    def _wide(k: int, a: float) -> bool:  # strip k is on the wider (fewer branches) side of its split at a
+        return wide.get(specs[k].parent, 0) == split_part(specs[k]) != 0 and a_split[specs[k].parent] == a
     ext = []
     for s, row in enumerate(layout.strips):
         e = []
@@ -218,8 +236,15 @@ def build_mesh_graph(layout: Layout, scene: DesignScene, outlines: dict[str, tup
                 b = specs[s].seam_b[side]
                 grp = [k for k in range(S) if min(abs(specs[k].seam_b[0] - b), abs(specs[k].seam_b[1] - b)) < 1e-9
                        and specs[k].start - 1e-7 <= np.interp(a, a_grid, stations[k]) <= specs[k].length + 1e-7]
+                # a branch transition takes the narrower part's cross-section (its depth and
+                # seam kinds): the wider part's end faces fold into a fan to meet it
+                grp = [k for k in grp if not _wide(k, a)] or grp
+                ref, right = s, side == 1
+                if _wide(s, a):
+                    ref = next(k for k in grp if specs[k].parent == specs[s].parent)
+                    right = abs(specs[ref].seam_b[1] - b) < 1e-9
                 h = float(np.mean([np.interp(a, a_grid, depths[k]) for k in grp]))
-                A[v], B[v], Z[v] = a, b, h * seam_offset(specs[s], side == 1)
+                A[v], B[v], Z[v] = a, b, h * seam_offset(specs[ref], right)
                 vkey[v] = ("split", cut[0])
                 continue
             across = [o for o in (lefts[s] if side == 0 else rights[s])
@@ -238,6 +263,7 @@ def build_mesh_graph(layout: Layout, scene: DesignScene, outlines: dict[str, tup
     # (or the reverse), the wider piece's end edge gets a vertex at each inner seam of the
     # narrower ones (placed where their corner is), and each part is a joint of its own
     tjoints: list[tuple[tuple[int, int], tuple[int, int]]] = []
+    diagonals: list[tuple[int, int, int]] = []  # a branch transition's fan folds (P, t, first face)
     if not plain:
         V3 = [tuple(x) for x in V3.tolist()]
         reg: dict = {}
@@ -266,6 +292,16 @@ def build_mesh_graph(layout: Layout, scene: DesignScene, outlines: dict[str, tup
                                                 pa[side], False, reg)
                 tjoints.append(((pa[0], pa[1]), (pb[0], pb[1])))
         V3 = np.asarray(V3, float)
+        if wide:
+            fans = {}
+            for (va, vb), pts in reg.items():
+                s = int(v_own[va])
+                if _wide(s, a_split[specs[s].parent]):
+                    chain = [v for _, v in sorted(pts)]
+                    fi = next(f for f, face in enumerate(faces) if face_piece[f] == vp[va] and va in face and vb in face)
+                    fans[fi] = _fan(faces[fi], chain, specs[s].side, split_part(specs[s]) < 0, v_seam, v_own, v_tau)
+            faces, face_piece, face_strip, fold_rows, diagonals = _split_faces(faces, face_piece, face_strip,
+                                                                              fold_rows, fans)
 
     folds: list[FoldEdge] = []
     if fold_rows:
@@ -320,13 +356,71 @@ def build_mesh_graph(layout: Layout, scene: DesignScene, outlines: dict[str, tup
             hit = (np.abs(on) < 1e-9) & (along >= lo - 1e-9) & (along <= hi + 1e-9)
             anchors.update(np.flatnonzero(hit).tolist())
 
-    return MeshGraph(
+    g = MeshGraph(
         scene=scene.name, pieces=tuple(keys), piece_ids=tuple(pids), piece_metal=tuple(metals),
         piece_thickness=tuple(thick), piece_fold_depth=tuple(depth), vertices_2d=tuple(v2),
         vertices_3d=tuple(map(tuple, V3.tolist())), vertex_piece=tuple(vp), faces=tuple(faces),
         face_piece=tuple(face_piece), face_strip=tuple(face_strip), fold_edges=tuple(folds),
         neighbour_edges=tuple(nb), anchors=tuple(sorted(anchors)), outlines=tuple(outl),
     )
+    if diagonals:  # a fan's folds: the kind and angle of the bend the placement gives them
+        g = replace(g, fold_edges=g.fold_edges + tuple(FoldEdge(v0=p, v1=t, faces=(f, f + 1), kind="mountain")
+                                                       for p, t, f in diagonals))
+        th = fold_bends(g)[len(folds):]
+        g = replace(g, fold_edges=tuple(folds) + tuple(
+            replace(fe, kind="mountain" if b >= 0 else "valley", target_angle=float(abs(b)))
+            for fe, b in zip(g.fold_edges[len(folds):], th)))
+    return g
+
+
+def _fan(face: tuple, chain: list[int], side: int, at_end: bool, v_seam, v_own, v_tau) -> list[tuple]:
+    """The sub-faces (in fold order) a branch transition cuts the wider piece's face ``face``
+    into: a fan of diagonal folds from its far corner ``P`` on the flank's lower seam (the
+    left one for ``side`` 0, the right one for side 1; "far": at the other end from the
+    transition, which is the face's end edge ``chain`` (left to right, with a vertex at every
+    seam of the narrower part) if ``at_end``, else its start edge) to every vertex of
+    ``chain`` but the corner on P's side.  Triangles between the chain's vertices, and the
+    rest of the face on each side: each part is planar where the face as a whole cannot be
+    (the chain's vertices lie at the narrower part's ridges and valleys).  Ordered so that
+    the part holding the face's far edge (``P`` to the other far corner, the piece's previous
+    fold or joint) is first if ``at_end`` and last otherwise, consecutive parts sharing one
+    diagonal (the face's folds to its neighbours stay between consecutive faces)."""
+    n0 = len(v_seam)
+
+    def far(sd: int) -> int:
+        vs = [v for v in face if v < n0 and v_seam[v] - v_own[v] == sd]
+        return (min if at_end else max)(vs, key=lambda v: v_tau[v])
+
+    P, Q = far(side), far(1 - side)
+    k = face.index(P)
+    cyc = list(face[k:] + face[:k])
+    targets = set(chain[1:] if side == 0 else chain[:-1])
+    cuts = sorted(cyc.index(t) for t in targets if 1 < cyc.index(t) < len(cyc) - 1)
+    bounds = [1] + cuts + [len(cyc) - 1]
+    parts = [tuple([P] + cyc[lo:hi + 1]) for lo, hi in zip(bounds, bounds[1:])]
+    if (Q == cyc[-1]) == at_end:
+        parts = parts[::-1]
+    return parts
+
+
+def _split_faces(faces, face_piece, face_strip, fold_rows, fans: dict) -> tuple:
+    """Faces with each face ``fi`` of ``fans`` replaced by its parts (in place, in order),
+    the fold rows' face indices moved with them, and the fans' diagonal folds ``(P, t,
+    first face)``, one per pair of consecutive parts."""
+    nf, npc, nst, start, count, diagonals = [], [], [], [], [], []
+    for fi, face in enumerate(faces):
+        parts = fans.get(fi, [face])
+        start.append(len(nf))
+        count.append(len(parts))
+        for j, part in enumerate(parts):
+            if j:
+                (t,) = set(part) & set(parts[j - 1]) - {part[0]}
+                diagonals.append((part[0], t, len(nf) - 1))
+            nf.append(tuple(part))
+            npc.append(face_piece[fi])
+            nst.append(face_strip[fi])
+    rows = [(r[0], r[1], start[r[2]] + count[r[2]] - 1, *r[3:]) for r in fold_rows]
+    return nf, npc, nst, rows, diagonals
 
 
 def _edge_vertex(v2, v_tau, vp, V3, faces, face_piece, va, vb, b, seam_b, twin, top: bool, reg: dict) -> int:

@@ -359,6 +359,13 @@ def _slot_options(opts: _Options, spec: StripSpec, sarr, t: float, mode: str, ta
         ell_star = target + rules.overlap / 2 - t
         ok &= (L >= ell_star - rules.tol_l) & (L <= ell_star + rules.max_trim)
         ell = np.minimum(L, ell_star)
+    if spec.transition_length > 0.0:  # the piece meeting a branch transition needs a long end face
+        ramp, ov = spec.transition_length, rules.overlap
+        if spec.joined[1]:  # the last piece's mesh begins at its joint; an earlier one leaves room for it
+            ok &= np.where(t + ell >= Ls - 1e-9, spec.length - (t + ov / 2) >= ramp,
+                           spec.length - (t + ell - ov / 2) >= ramp)
+        elif t < spec.start - 1e-9:  # the first piece after the transition: its mesh ends at its joint
+            ok &= (t + ell >= Ls - 1e-9) | (t + ell - ov / 2 - spec.start >= ramp)
     if not ok.any():
         return empty
     frac = np.minimum(np.maximum(ell / L, 0.0), 1.0)

@@ -219,15 +219,20 @@ class GroupingParams(Record):
             genomes are infeasible, and 20,000 nodes made each cost 0.7 s instead of 0.04 s
             for 2 rescued in 24 (1,000 nodes: 0.09 s, none rescued).
         split_at: span parameters (0 < a < 1) where a corrugation that no whole-length
-            lane count fills may change its lane count (split at a station: one flank
-            strip before, several narrower ones after, or the reverse; the transition is a
-            lapped joint across the corrugation; the mesh graph puts the transition joint's
-            vertices on every seam it crosses, at the split's span parameter on every
-            strip).  Default ``(0.25, 0.5, 0.75)``: a split is tried only where no
-            whole-length lane count fills, so the arch, canopy, saddle and vault3 default
-            layouts are the same as with ``()`` (bit-identical mesh graphs); the canopy
-            at 8 corrugations splits two corrugations and form-finds (tests).  ``()``: no
-            splits.
+            unbranched lane count fills may change its lane count (split at a station: one
+            flank strip before, several narrower ones after, or the reverse; the transition
+            is a lapped joint across the corrugation; the mesh graph puts the transition
+            joint's vertices on every seam it crosses, at the split's span parameter on
+            every strip) or, failing that, its branch count (one corrugation into 2 or 3 of
+            the same total width, or the reverse, without lanes: the depth changes there
+            and the wider part's end faces fold into a fan, see
+            :mod:`twin.design.meshgraph`); both before whole-length branching.  Default
+            ``(0.25, 0.5, 0.75)``: a split is tried only where no whole-length unbranched
+            lane count fills, so the arch, canopy, saddle and vault3 default layouts are
+            the same as with ``()`` (bit-identical mesh graphs); the canopy at 8
+            corrugations splits two corrugations by lane count and form-finds, and without
+            lanes (``max_lanes=1``) at 6 corrugations two by branch count (tests).  ``()``:
+            no splits.
     """
 
     SCHEMA = "twin.grouping_params/1"
@@ -295,6 +300,11 @@ class StripSpec(Record):
             ``widths`` and ``depths`` always cover the whole guide curve.
         joined: ``(at start, at end)``: that end of the strip is a split's transition
             joint (the pieces on both sides lap across it, lap centred on the station).
+        transition_length: on the wider part of a branch split (its branch count changes at
+            the station, :func:`twin.design.analysis.strips_for`), how far from the station
+            the piece meeting the transition has no fold line, so that its end face, folded
+            into a fan to meet the narrower part's cross-section, ramps gently enough (m);
+            0 elsewhere.
     """
 
     SCHEMA = "twin.strip_spec/1"
@@ -315,6 +325,7 @@ class StripSpec(Record):
     lanes: int = 1
     start: float = 0.0
     joined: tuple[bool, bool] = (False, False)
+    transition_length: float = 0.0
 
 
 @dataclass(frozen=True)
