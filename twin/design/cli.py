@@ -4,10 +4,13 @@
 [--params PARAMS.json] --out DIR`` writes
 
 * ``DIR/layout.json`` — the :class:`twin.records.Layout` (``{"strips": [[{"piece_id",
-  "mirrored", "fold_lines", ...}]], "unused": [...], ...}``, piece-frame m);
-* ``DIR/meshgraph.json`` — the :class:`twin.records.MeshGraph`;
-* ``DIR/layout.png`` — the unrolled strips, pieces coloured by metal, fold lines red
-  (mountain) / blue dashed (valley), mirrored pieces hatched;
+  "mirrored", "fold_lines", ...}]], "unused": [...], ...}``, piece-frame m; ``fold_lines``
+  are the staggering's, across the piece);
+* ``DIR/meshgraph.json`` — the :class:`twin.records.MeshGraph`: its ``fold_edges`` are every
+  fold, a branch transition's diagonal fan folds too (and ``formfound.json``'s pieces'
+  ``fold_lines``, as form-found);
+* ``DIR/layout.png`` — the unrolled strips, pieces coloured by metal, the mesh graph's fold
+  lines red (mountain) / blue dashed (valley), mirrored pieces hatched;
 * ``DIR/meshgraph3d.png`` — the mesh graph's initial 3D placement;
 * when the form-finding package offers the hook ``twin.design.formfind.write_formfound(graph,
   scene, pieces) -> writer`` (it form-finds, raising :class:`twin.errors.FormFindingError` on
