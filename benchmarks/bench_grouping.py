@@ -12,7 +12,8 @@ Run: ``.venv/bin/python benchmarks/bench_grouping.py [--quick]``.  Prints
   does), median CPU per genome (min of 2), against the same calls with the stock/scene memos
   cleared before each (what every candidate paid before them), same layouts asserted;
 * station splits: a one-corrugation arch on a stock of wide and half-width sheets that no
-  whole-length lane count fills, with and without ``split_at``;
+  whole-length lane count fills, with and without ``split_at``; the same without lanes
+  (``max_lanes=1``), where only a branch transition fills;
 * case IV: E·t of the placed sheets (area-weighted) per fifth of the canopy's span from the
   support, default ``w_support`` against 0, and Spearman's rank correlation;
 * small instances (2 strips x 0.6 m of the arch scene, 12/25/40 pieces drawn from
@@ -118,6 +119,16 @@ def split_case() -> None:
           f"({c_plain * 1e3:.0f} ms CPU); split_at (0.25, 0.5, 0.75): "
           f"split {L.stats['splits'][0]} (a, branches, lanes after; lanes before {L.stats['lanes'][0]}), "
           f"{len(L.placed())} placements, cost {L.cost:.3f} m^2, {c_split * 1e3:.0f} ms CPU")
+    q = replace(p, max_lanes=1)  # no lanes: only a branch transition takes the half-width sheets
+    try:
+        group(sc, pieces, None, q)
+        plain = "found a layout"
+    except DesignInfeasible:
+        plain = "DesignInfeasible"
+    _, c_branch, LB = timed(lambda: group(sc, pieces, None, replace(q, split_at=(0.25, 0.5, 0.75))), 3)
+    print(f"branch transition (the same, max_lanes=1): without splits {plain}; split_at: split "
+          f"{LB.stats['splits'][0]} from {LB.stats['branching'][0]} branch(es), {len(LB.placed())} placements, "
+          f"cost {LB.cost:.3f} m^2, {c_branch * 1e3:.0f} ms CPU")
 
 
 def case_iv(sc, pieces, cls) -> None:
@@ -160,7 +171,7 @@ def main(quick: bool = False) -> None:
           f"{L.stats['built_support_depth']:.3f} m")
     t_b, c_b, LB1 = timed(lambda: group(sc, pieces, cls, replace(p, max_lanes=1)), 3)
     print(f"canopy / canopy-243, lanes off (branching only, the earlier search): {t_b * 1e3:.0f} ms wall, "
-          f"{c_b * 1e3:.0f} ms CPU; branching {LB1.stats['branching']}, built support depth "
+          f"{c_b * 1e3:.0f} ms CPU; branching {LB1.stats['branching']}, splits {LB1.stats['splits']}, built support depth "
           f"{LB1.stats['built_support_depth_min']:.3f}–{LB1.stats['built_support_depth']:.3f} m")
     genome_case(sc, 8 if quick else 20)
     split_case()
