@@ -71,6 +71,9 @@ def piece_svg(piece: PiecePlan, width_px: int = 640) -> str:
         cx, cy = P(c).split(",")
         out.append(f'<circle cx="{cx}" cy="{cy}" r="{max(d0 / 2 * s, 2):.2f}" fill="none" stroke="#a0a" '
                    f'stroke-width="1.5"/>')
+    for x, y, d in piece.reliefs:
+        cx, cy = P((x, y)).split(",")
+        out.append(f'<circle cx="{cx}" cy="{cy}" r="{d / 2 * s:.2f}" fill="none" stroke="#a0a" stroke-width="1.5"/>')
     for m in piece.mark:
         cx, cy = (float(v) for v in P(m).split(","))
         out.append(f'<path d="M{cx - 4:.1f},{cy:.1f}h8M{cx:.1f},{cy - 4:.1f}v8" stroke="#088" stroke-width="1"/>')
@@ -92,7 +95,12 @@ def _drill_text(p: PiecePlan) -> str:
     count: dict[float, int] = {}
     for d in dias:
         count[round(d * 1e3, 1)] = count.get(round(d * 1e3, 1), 0) + 1
-    return ", ".join(f"{n} × Ø {d:.1f} mm" for d, n in sorted(count.items(), reverse=True)) or "none"
+    text = ", ".join(f"{n} × Ø {d:.1f} mm" for d, n in sorted(count.items(), reverse=True)) or "none"
+    if p.reliefs:
+        text += "; relief " + ", ".join(f"Ø {d * 1e3:.1f} mm at ({x * 1e3:.1f}, {y * 1e3:.1f})"
+                                        for x, y, d in p.reliefs)
+        text += " (drill, then shear the outline through it)"
+    return text
 
 
 def _piece_section(p: PiecePlan) -> str:

@@ -9,7 +9,8 @@ layer           colour  content
 CUT             red     the cut outline: one closed LWPOLYLINE
 FOLD_MOUNTAIN   blue    mountain fold lines: LINE, linetype DASHDOT
 FOLD_VALLEY     green   valley fold lines: LINE, linetype DASHED
-DRILL           magenta drill holes: CIRCLE of the hole radius at each centre
+DRILL           magenta drill holes: CIRCLE of the hole radius at each centre, and the relief
+                        holes at fan apexes (drilled before the outline is sheared through them)
 MARK            cyan    centre-punch points: POINT
 LABEL           white   TEXT with the piece id and the marker id (and fold angles)
 ==============  ======  =====================================================================
@@ -82,6 +83,8 @@ def piece_dxf_document(piece: PiecePlan):
     dias = piece.drill_diameters or (piece.hole_diameter or HOLE_DIAMETER,) * len(piece.drill)
     for c, d0 in zip(piece.drill, dias):
         msp.add_circle(_mm(c), d0 / 2 * _M_TO_MM, dxfattribs={"layer": "DRILL"})
+    for x, y, d in piece.reliefs:
+        msp.add_circle(_mm((x, y)), d / 2 * _M_TO_MM, dxfattribs={"layer": "DRILL"})
     for m in piece.mark:
         msp.add_point(_mm(m), dxfattribs={"layer": "MARK"})
     cx, cy = _centroid([_mm(p) for p in piece.cut])

@@ -4,7 +4,12 @@
 frame (m) as the form-finding gives them (faces meeting at sharp mid-surface fold lines) and
 removes, along each fold segment, the strip that bending on the fold's inside radius takes
 up (:func:`twin.fab.bending.flat_correction`), moving every part of the sheet, with its holes
-and other folds, toward the fold line.  Used by :func:`twin.fab.piece.plan_piece`.
+and other folds, toward the fold line.  Used by :func:`twin.fab.piece.plan_piece`, which first
+cuts a relief hole where fold lines meet on the outline (a fan apex, :mod:`twin.fab.relief`): the
+lines then start apart on its notch, each fold's chord splits the panels of the fan cleanly, and
+the parts' shifts compose fold by fold (across each fold its two faces come ``delta`` nearer,
+nothing else moves relative to it).  Without the hole the shared end moved with one part and
+the other lines crossed the first fold's line.
 """
 
 from __future__ import annotations

@@ -25,6 +25,12 @@ A punch from above makes valley folds with the top face up and mountain folds wi
 whatever was bent before hangs below the sheet after the turn-over, so what is bent before
 should be shallow.
 
+Fans (:mod:`twin.fab.relief`): where two or more body fold lines meet on the outline, a relief
+hole is drilled at the apex (its centre punched; the cut goes round it, the notch's corners are
+not marked) and the fold lines start on it; a fan fold beside which a panel bent earlier the
+other way up would hang onto the die's top is manual, its ``manual_reason`` saying how far from
+the apex the die must stop.
+
 Grip: the suction cup (radius :data:`CUP_RADIUS` = 20 mm, DESIGN.md's 40 mm cup) goes on the
 point nearest the centre of mass of the cut outline that keeps the cup inside the outline and
 clear of holes and fold lines (cup radius + clearance); its yaw follows the first fold line.
@@ -39,6 +45,7 @@ from typing import Iterable, Sequence
 from twin.errors import FabricationError
 from twin.fab.flat import flat_pattern
 from twin.fab.folds import plan_fold
+from twin.fab.relief import apex_clearance, cut_reliefs, fan_apexes, notch_radius, relief_diameter
 from twin.fab.springback import SpringbackTable
 from twin.fab.strokes import rescale_strokes
 from twin.fab.tooling import DIE_SET
@@ -310,14 +317,17 @@ def plan_piece(piece_id: str, metal: str, thickness: float, cut: Sequence[Pt],
     if poly.exterior.is_ccw is False:
         cut = tuple(reversed(tuple(cut)))
         poly = Polygon(cut)
-    fold_specs: list[FoldSpec] = []
-    for k, (line, direction, angle) in enumerate(folds):
-        fl = flange_lengths(cut, line)
-        spec = plan_fold(mat, thickness, angle, line, direction, robot, tooling, table, fl, piece=piece_id, fold=k + 1,
-                         dies=None if tooling is not None else (dies or DIE_SET), cut=cut)
-        if joints and k in joints:
-            spec = dataclasses.replace(spec, joint=joints[k])
-        fold_specs.append(spec)
+    def plan_all(cut, lines) -> list[FoldSpec]:
+        specs = []
+        for k, (line, (_, direction, angle)) in enumerate(zip(lines, folds)):
+            spec = plan_fold(mat, thickness, angle, line, direction, robot, tooling, table, flange_lengths(cut, line),
+                             piece=piece_id, fold=k + 1, dies=None if tooling is not None else (dies or DIE_SET),
+                             cut=cut)
+            specs.append(dataclasses.replace(spec, joint=joints[k]) if joints and k in joints else spec)
+        return specs
+
+    fold_specs = plan_all(cut, [line for line, _, _ in folds])
+    cut, fold_specs, reliefs = _relieve(piece_id, thickness, cut, folds, fold_specs, plan_all)
     if drill is None:
         holes: list[Pt] = []
         for a, b in joint_edges:
@@ -326,16 +336,18 @@ def plan_piece(piece_id: str, metal: str, thickness: float, cut: Sequence[Pt],
         holes = [tuple(map(float, h)) for h in drill]
     shortened = [(k + 1, -f.flat_correction_m) for k, f in enumerate(fold_specs) if (f.flat_correction_m or 0) < 0]
     try:
-        cut, fold_specs, holes = flat_pattern(cut, fold_specs, holes)
+        cut, fold_specs, moved = flat_pattern(cut, fold_specs, holes + [p for p, _ in reliefs])
     except FabricationError as exc:
         raise FabricationError(f"piece {piece_id}: {exc}") from None
+    holes = moved[:len(holes)]
+    reliefs = [(p, d) for p, (_, d) in zip(moved[len(holes):], reliefs)]
     # the presses along each fold follow its line if the correction changed its length a little
     fold_specs = [dataclasses.replace(f, strokes=rescale_strokes(f.strokes, f.length_m or 0.0, math.dist(*f.line)))
                   if f.strokes and f.length_m and abs(math.dist(*f.line) - f.length_m) > 1e-9 else f
                   for f in fold_specs]
     poly = Polygon(cut)  # simple with area > 0: flat_pattern checks every fold's result
     fold_specs_in_order = fold_specs
-    fold_specs = fold_order(fold_specs)
+    fold_specs = _clear_apexes(cut, fold_specs, fold_order(fold_specs), reliefs)
     if stock_outline is not None:
         stock = Polygon(stock_outline)
         if not stock.buffer(CUT_TOLERANCE).contains(poly):
@@ -357,7 +369,10 @@ def plan_piece(piece_id: str, metal: str, thickness: float, cut: Sequence[Pt],
                 f"piece {piece_id}: drill hole of {d0 * 1e3:.1f} mm at ({h[0] * 1e3:.1f}, {h[1] * 1e3:.1f}) mm is "
                 f"closer than {min_edge_distance(d0) * 1e3:.2f} mm to the cut edge (1.5 d0 + the cut tolerance)"
             )
-    marks = [tuple(map(float, p)) for p in cut] + holes
+    # the notch of a relief comes from its drilled hole: its centre is punched, not the arc's corners
+    shift = sum(-(f.flat_correction_m or 0.0) for f in fold_specs) + 1e-6
+    marks = [tuple(map(float, p)) for p in cut if all(math.dist(p, c) > notch_radius(d) + shift for c, d in reliefs)]
+    marks += [tuple(map(float, c)) for c, _ in reliefs] + holes
     grip = grip_pose(cut, [f.line for f in fold_specs], holes)
     notes = []
     if grip is None:
@@ -385,4 +400,70 @@ def plan_piece(piece_id: str, metal: str, thickness: float, cut: Sequence[Pt],
         marker_pose=marker_pose,
         stock_outline=None if stock_outline is None else tuple((float(x), float(y)) for x, y in stock_outline),
         notes=tuple(notes),
+        reliefs=tuple((float(c[0]), float(c[1]), float(d)) for c, d in reliefs),
     )
+
+
+def _zone_half_width(f: FoldSpec, thickness: float) -> float:
+    """Half the width (m) of a fold's bend zone at its loaded angle, ``BA / 2``."""
+    from twin.fab.bending import bend_allowance
+
+    if not f.inside_radius_m or f.k_factor is None:
+        return 0.0
+    return bend_allowance(f.compensated_angle_rad, f.inside_radius_m, thickness, f.k_factor) / 2.0
+
+
+def _relieve(piece_id, thickness, cut, folds, specs, plan_all):
+    """``(cut, specs, [(apex, diameter)])``: a relief hole at every fan apex (two or more body
+    fold lines meeting on the outline, :mod:`twin.fab.relief`; where joint flaps' folds meet one
+    body fold at a corner the flat pattern's square strip ends do, as before), the folds planned
+    again on the relieved outline with their lines starting at the notch (three passes at most:
+    a die chosen anew for the shorter line may need a larger hole)."""
+    body = [k for k, f in enumerate(specs) if f.joint is None]  # a joint flap's fold alone makes no fan
+    apexes = [(p, tuple(k for k, f in enumerate(specs) if min(math.dist(p, q) for q in f.line) <= 1e-6))
+              for p, _ in fan_apexes(cut, [specs[k].line for k in body])]
+    if not apexes:
+        return cut, specs, []
+    lines0 = [line for line, _, _ in folds]
+    reliefs: list[tuple[Pt, float]] = []
+    for _ in range(3):
+        need = [relief_diameter(p, [specs[i].line for i in ks], [_zone_half_width(specs[i], thickness) for i in ks],
+                                thickness, CUT_TOLERANCE) for p, ks in apexes]
+        if reliefs and all(d <= r[1] + 1e-12 for d, r in zip(need, reliefs)):
+            break
+        reliefs = [(p, max(d, reliefs[i][1] if reliefs else 0.0)) for i, ((p, _), d) in enumerate(zip(apexes, need))]
+        new_cut, lines = cut_reliefs(cut, lines0, reliefs, piece_id)
+        specs = plan_all(new_cut, lines)
+    return new_cut, specs, reliefs
+
+
+def _clear_apexes(cut, specs: list[FoldSpec], ordered: list[FoldSpec], reliefs) -> list[FoldSpec]:
+    """``ordered`` with every fan fold that panels bent before would hang onto the die for
+    marked manual (:func:`twin.fab.relief.apex_clearance`), the reason in ``manual_reason``."""
+    if not reliefs:
+        return ordered
+    pos = {id(f): i for i, f in enumerate(ordered)}
+    out = list(ordered)
+    for apex, d in reliefs:
+        fan = [k for k, f in enumerate(specs) if min(math.dist(q, apex) for q in f.line) <= d / 2 + 1e-3]
+        for k in fan:
+            f = specs[k]
+            if f.die is None:
+                continue
+            done = [j for j in fan if pos[id(specs[j])] < pos[id(f)]]
+            hit = apex_clearance(cut, apex, specs, k, done, f.die.die_v)
+            if hit is None:
+                continue
+            t_len, sag, j = hit
+            far = max(specs[j].line, key=lambda q: math.dist(q, apex))
+            why = (f"at the fan apex ({round(apex[0] * 1e3) + 0}, {round(apex[1] * 1e3) + 0}) mm the panel across the "
+                   f"{math.degrees(specs[j].target_angle_rad):.0f} deg {specs[j].direction} fold to "
+                   f"({round(far[0] * 1e3) + 0}, {round(far[1] * 1e3) + 0}) mm (made before, the other way up) "
+                   f"hangs up to {sag * 1e3:.1f} mm below the shoulders onto {f.die.name or 'the die'}'s top "
+                   f"over the fold's first {t_len * 1e3:.0f} mm from the apex: the piece cannot lie flat on the "
+                   f"cell's one-piece die; press it with a die section stopping {t_len * 1e3:.0f} mm short of the apex")
+            i = pos[id(f)]
+            g = out[i]
+            out[i] = dataclasses.replace(g, robot_ok=False,
+                                         manual_reason=f"{g.manual_reason}; {why}" if g.manual_reason else why)
+    return out

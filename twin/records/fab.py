@@ -224,6 +224,9 @@ class PiecePlan(Record):
         handling: ``"robot"`` (the cup carries the piece to the die) or ``"operator"`` (it is laid
             on the die by hand for each fold; the robot presses), from the motion plan;
             ``handling_reason`` says why.
+        reliefs: relief holes ``(x, y, diameter)`` (m) drilled where fold lines meet on the
+            outline (a fan apex, :mod:`twin.fab.relief`): centre-punched (in ``mark``) and drilled
+            before the outline is sheared through them; ``cut`` already goes round them.
     """
 
     SCHEMA = "twin.piece_plan/1"
@@ -246,6 +249,7 @@ class PiecePlan(Record):
     drill_diameters: tuple[float, ...] = ()
     handling: str = "robot"
     handling_reason: str = ""
+    reliefs: tuple[tuple[float, float, float], ...] = ()
 
 
 #: The brief's name for a per-piece plan.

@@ -22,11 +22,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from twin.errors import SimulationError
+from twin.fab.relief import JAW_WIDTH  # each jaw's width outside its shoulder (m), DieParams' default
 
 __all__ = ["DieParams", "die_spec", "write_die_model", "DIE_MODEL_DIR", "JAW_WIDTH"]
-
-#: Width of each jaw outside its shoulder (m), the default of :class:`DieParams`.
-JAW_WIDTH = 0.03
 
 DIE_MODEL_DIR = Path(__file__).resolve().parents[2] / "models" / "air_bending_die"
 

@@ -64,7 +64,12 @@ What stays approximated: the other faces' contact with the tooling is not checke
 that would really hit the die body or the punch holder is not caught here; the cell's
 collision check sees the piece flat); the fold line is a lumped hinge (no bend-zone width,
 no local deformation at a junction where folds meet); the sheet is placed with the pressed
-fold exactly on the die axis, both faces flat on the shoulders.
+fold exactly on the die axis, both faces flat on the shoulders.  At a fan apex (fold lines that
+meet at a relief notch on the outline, :mod:`twin.fab.relief`) the hinges on diagonal lines fold
+their panels as sharp folds about those lines do; a panel bent earlier the other way up hangs
+onto the die's top near the apex (``tooling_contacts="all"`` shows it propping the sheet: a
+10 deg fold loaded 15.5 deg), which fab plans manual with a die section short of the apex: the
+rehearsal's sectional tooling, touching the fold's two faces only, stands for that set-up.
 """
 
 from __future__ import annotations

@@ -1,0 +1,272 @@
+"""A branch transition's fan of folds on one piece (twin.fab.relief, plan_piece, flat_pattern):
+0.4 x 1.0 m, 1 mm steel, a transverse fold at y = 0.6 (mountain 10 deg) and from its left end
+P = (0, 0.6) diagonals to (0.4, 1.0) (valley 15 deg) and (0.2, 1.0) (mountain 20 deg); its
+mirror image and its reverse (the apex at the far end).  The plan is built through build_plan
+from a form-found piece; the bent geometry is rebuilt from the corrected pattern with each
+fold's real bend (flanges, an arc of mid-surface radius Ri + t/2 whose neutral fibre is BA long)
+and compared with the design's sharp faces in 3D."""
+
+import math
+
+import numpy as np
+import pytest
+from shapely.geometry import LineString, Point, Polygon
+from shapely.ops import polygonize, unary_union
+
+from twin.errors import FabricationError
+from twin.fab.bending import bend_allowance
+from twin.fab.dxf import piece_dxf_document
+from twin.fab.piece import CUT_TOLERANCE, plan_piece
+from twin.fab.plan import PieceSource, build_plan
+from twin.fab.relief import JAW_WIDTH, apex_clearance, fan_apexes, notch_radius, relief_diameter
+from twin.records.formfind import FormFound, FormFoundPiece
+
+W, L, T = 0.4, 1.0, 0.001
+P, UR, E1 = (0.0, 0.6), (W, L), (0.2, L)
+# faces of the sharp pattern, CCW: A below the transverse fold, B = S0, C the triangle, D the last
+FACES = {"A": [(0.0, 0.0), (W, 0.0), (W, 0.6), P], "B": [P, (W, 0.6), UR], "C": [P, UR, E1], "D": [P, E1, (0.0, L)]}
+# (line, kind, angle, from face, to face): the tree A -> B -> C -> D
+FOLDS = [((P, (W, 0.6)), "mountain", 10.0, "A", "B"), ((P, UR), "valley", 15.0, "B", "C"),
+         ((P, E1), "mountain", 20.0, "C", "D")]
+HOLES = {"A": (0.2, 0.3), "B": (0.33, 0.68), "C": (0.2, 0.9), "D": (0.05, 0.9)}  # one inside each face
+
+TRANSFORMS = {"as_drawn": lambda x, y: (x, y), "mirrored": lambda x, y: (W - x, y),
+              "reversed": lambda x, y: (W - x, L - y)}
+
+
+def _ccw(poly):
+    return poly if Polygon(poly).exterior.is_ccw else poly[::-1]
+
+
+def _rigid_hinge(a, e, n, theta, sigma, ba=0.0, rm=0.0):
+    """The map (R, c), ``x3 = R [x, y, 0] + c``, from the flat plane to the plane of the face
+    across a fold at line ``a + tau e`` (unit ``n`` into that face), bent by ``theta`` toward
+    ``sigma z``: sharp (``ba = rm = 0``), or with a real bend whose neutral fibre is ``ba`` long
+    and whose mid-surface radius is ``rm``: the flange is flat to ``s = -ba/2``, an arc, then the
+    face from ``s = ba/2`` on (test_fab_flat's profile)."""
+    a3, e3, n3, z = np.r_[a, 0.0], np.r_[e, 0.0], np.r_[n, 0.0], np.array([0.0, 0.0, 1.0])
+    d = math.cos(theta) * n3 + sigma * math.sin(theta) * z  # the face's direction across the fold
+    R = np.column_stack([e3, d, np.cross(e3, d)]) @ np.linalg.inv(np.column_stack([e3, n3, np.cross(e3, n3)]))
+    # a point at s = ba/2 on the face lands at the arc's end; further points along d
+    end = a3 + (-ba / 2 + rm * math.sin(theta)) * n3 + sigma * rm * (1 - math.cos(theta)) * z
+    c = end - R @ (a3 + ba / 2 * n3)
+    return R, c
+
+
+def _compose(m1, m2):
+    return m1[0] @ m2[0], m1[0] @ m2[1] + m1[1]
+
+
+def _apply(m, q):
+    return m[0] @ np.r_[q, 0.0] + m[1]
+
+
+def _design(tf):
+    """The form-found piece of the transform ``tf``: faces flat and folded sharp (mid-surface)."""
+    faces2 = {k: _ccw([tf(*q) for q in f]) for k, f in FACES.items()}
+    maps = {"A": (np.eye(3), np.zeros(3))}
+    for line, kind, ang, f1, f2 in FOLDS:
+        a, b = (np.array(tf(*q)) for q in line)
+        e = (b - a) / np.linalg.norm(b - a)
+        n = np.array([-e[1], e[0]])
+        if (np.array(tf(*HOLES[f2])) - a) @ n < 0:
+            n = -n
+        maps[f2] = _compose(maps[f1], _rigid_hinge(a, e, n, math.radians(ang), 1.0 if kind == "valley" else -1.0))
+    faces3 = {k: [tuple(_apply(maps[k], q)) for q in f] for k, f in faces2.items()}
+    cut = _ccw([tf(*q) for q in [(0.0, 0.0), (W, 0.0), (W, L), E1, (0.0, L), P]])
+    lines = tuple(tuple(tf(*q) for q in line) for line, *_ in FOLDS)
+    order = ("A", "B", "C", "D")
+    ffp = FormFoundPiece("F1", tuple(cut), lines, tuple(tuple(faces3[k]) for k in order), key="F1",
+                         fold_kinds=tuple(k for _, k, *_ in FOLDS),
+                         fold_angles=tuple(math.radians(a) for _, _, a, *_ in FOLDS),
+                         faces_2d=tuple(tuple(faces2[k]) for k in order))
+    return ffp, faces2, faces3, maps
+
+
+def _plan(tf, **kw):
+    ffp, *_ = _design(tf)
+    plan, bolts = build_plan(FormFound(residuals={}, pieces=(ffp,)),
+                             {"F1": PieceSource("galvanized_steel", T, outline=ffp.cut_outline)}, **kw)
+    assert not bolts
+    return plan.pieces[0]
+
+
+def _by_angle(pp):
+    return {round(math.degrees(f.target_angle_rad)): f for f in pp.folds}
+
+
+@pytest.fixture(scope="module", params=sorted(TRANSFORMS))
+def case(request):
+    tf = TRANSFORMS[request.param]
+    return tf, _plan(tf)
+
+
+def test_the_design_is_what_it_claims(case):
+    tf, _ = case
+    ffp, faces2, faces3, _ = _design(tf)
+    assert Polygon(ffp.cut_outline).is_valid and Polygon(ffp.cut_outline).exterior.is_ccw
+    assert unary_union([Polygon(f) for f in faces2.values()]).area == pytest.approx(W * L)
+    # one apex on the outline's side where the three body folds meet
+    (apex, ks), = fan_apexes(ffp.cut_outline, ffp.fold_lines)
+    assert math.dist(apex, tf(*P)) < 1e-12 and ks == (0, 1, 2)
+    # the 3D faces are congruent with the flat ones and meet along the fold lines
+    for k in faces2:
+        f2, f3 = np.array(faces2[k]), np.array(faces3[k])
+        assert np.allclose(np.linalg.norm(f2 - np.roll(f2, 1, 0), axis=1),
+                           np.linalg.norm(f3 - np.roll(f3, 1, 0), axis=1))
+    assert min(q[2] for f in faces3.values() for q in f) < -0.01 or max(q[2] for f in faces3.values() for q in f) > 0.01
+
+
+def test_pattern_is_a_simple_polygon_inside_the_outline_with_a_relief_at_the_apex(case):
+    tf, pp = case
+    cut = Polygon(pp.cut)
+    outline = Polygon(pp.stock_outline)
+    assert cut.is_valid and cut.exterior.is_ccw
+    assert outline.buffer(CUT_TOLERANCE).contains(cut)
+    # the correction moves parts by tens of micrometres only (the deltas of 10-20 deg folds)
+    assert cut.difference(outline).area < 1e-4 * W * L
+    assert outline.hausdorff_distance(cut) < 0.05
+    (x, y, d), = pp.reliefs
+    assert math.dist((x, y), tf(*P)) < 1e-4
+    # the relief: its hole covers every pair of bend zones' overlap (loaded angle, the fold's die)
+    fs = list(pp.folds)
+    half = [bend_allowance(f.compensated_angle_rad, f.inside_radius_m, T, f.k_factor) / 2 for f in fs]
+    assert d == relief_diameter((x, y), [f.line for f in fs], half, T, CUT_TOLERANCE)
+    zones = [LineString(f.line).buffer(b, cap_style="flat").intersection(cut) for f, b in zip(fs, half)]
+    for i in range(3):
+        for j in range(i + 1, 3):
+            assert zones[i].intersection(zones[j]).area < 1e-9
+    assert 2 * T <= d < 0.05  # a 29 mm hole on U80 (Ri 12.8 mm)
+    # the outline goes round it: nothing of the cut within its radius (less the corrections)
+    assert cut.distance(Point(x, y)) > d / 2 - 1e-4
+    # the drilled relief is centre-punched; the notch's corners are not
+    assert any(math.dist(m, (x, y)) < 1e-12 for m in pp.mark)
+    assert not [m for m in pp.mark if 1e-9 < math.dist(m, (x, y)) < d / 2 + 1e-3]
+
+
+def test_every_fold_planned_on_a_die_and_the_lines_apart(case):
+    _, pp = case
+    cut = Polygon(pp.cut)
+    assert len(pp.folds) == 3
+    for f in pp.folds:
+        assert f.die is not None and f.die.name and f.stroke_m > 0 and f.strokes
+        assert f.inside_radius_m == pytest.approx(0.16 * f.die.die_v)
+        # from the notch to the far edge; at a corner (a line ending there) the strip removal moves the
+        # corner point h = delta / 2 along the line: the end stays that far out (tens of um)
+        h = max(-g.flat_correction_m for g in pp.folds) / 2
+        assert cut.buffer(h).contains(LineString(f.line))
+        assert max(cut.exterior.distance(Point(q)) for q in f.line) < h
+        assert min(math.dist(q, pp.reliefs[0][:2]) for q in f.line) == pytest.approx(notch_radius(pp.reliefs[0][2]),
+                                                                                     abs=1e-3)
+    lines = [LineString(f.line) for f in pp.folds]
+    assert all(lines[i].distance(lines[j]) > 0.004 for i in range(3) for j in range(i + 1, 3))  # 2 r sin(18.4/2 deg)
+    # valley first (the smaller largest angle), then the turn-over: the mountains, small angle first
+    assert [round(math.degrees(f.target_angle_rad)) for f in pp.folds] == [15, 10, 20]
+
+
+def test_bent_pattern_lands_on_the_design_faces(case):
+    """Fold the corrected pattern with each fold's real bend, the tree A -> B -> C -> D: every
+    face's hole lands on the design's, every corner of the corrected faces lies in its design
+    face's plane and inside it (a bend zone's flat ends lie delta/2 inside the sharp line)."""
+    tf, _ = case
+    ffp, faces2, faces3, dmaps = _design(tf)
+    holes = {k: tf(*h) for k, h in HOLES.items()}
+    folds = list(zip(ffp.fold_lines, ffp.fold_kinds, ffp.fold_angles))  # as build_plan passes them (top face up)
+    pp = plan_piece("F1", "galvanized_steel", T, ffp.cut_outline, folds, drill=[holes[k] for k in "ABCD"],
+                    stock_outline=ffp.cut_outline)
+    moved = dict(zip("ABCD", pp.drill))
+    by = _by_angle(pp)
+    maps = {"A": (np.eye(3), np.r_[np.array(holes["A"]) - np.array(moved["A"]), 0.0])}
+    for line, kind, ang, f1, f2 in FOLDS:
+        f = by[round(ang)]
+        a, b = (np.array(q) for q in f.line)
+        e = (b - a) / np.linalg.norm(b - a)
+        n = np.array([-e[1], e[0]])
+        if (np.array(moved[f2]) - a) @ n < 0:
+            n = -n
+        th = f.target_angle_rad
+        ba = bend_allowance(th, f.inside_radius_m, T, f.k_factor)
+        bend = _rigid_hinge(a, e, n, th, 1.0 if f.direction == "valley" else -1.0, ba, f.inside_radius_m + T / 2)
+        maps[f2] = _compose(maps[f1], bend)
+        assert -f.flat_correction_m > 0  # each fold shortens the pattern (5-50 um here)
+    for k in "ABCD":
+        assert np.allclose(_apply(maps[k], moved[k]), _apply(dmaps[k], holes[k]), atol=1e-9, rtol=0)
+    # the corrected faces: the cut split by the corrected fold lines
+    cut = Polygon(pp.cut)
+    def grown(line):  # 1 mm longer at both ends, clipped to the cut: the ends that sit h out or in still split
+        a, b = np.array(line[0]), np.array(line[1])
+        e = (b - a) / np.linalg.norm(b - a)
+        return LineString([a - 1e-3 * e, b + 1e-3 * e]).intersection(cut.buffer(1e-9))
+
+    regions = [r for r in polygonize(unary_union([cut.exterior] + [grown(f.line) for f in pp.folds]))
+               if r.area > 1e-6]
+    assert len(regions) == 4
+    counts = {}
+    for k in "ABCD":
+        reg, = [r for r in regions if r.contains(Point(moved[k]))]
+        R3 = np.array(faces3[k])
+        nrm = np.cross(R3[1] - R3[0], R3[2] - R3[0])
+        nrm /= np.linalg.norm(nrm)
+        design2 = Polygon(faces2[k]).buffer(1e-7)
+        inv = dmaps[k]
+        checked = 0
+        for q in reg.exterior.coords:
+            if any(LineString(f.line).distance(Point(q)) < bend_allowance(f.target_angle_rad, f.inside_radius_m, T,
+                                                                           f.k_factor) / 2 + 1e-9 for f in pp.folds):
+                continue  # in a bend zone: on the arc, not on the flange
+            checked += 1
+            x3 = _apply(maps[k], q)
+            assert abs((x3 - R3[0]) @ nrm) < 1e-9
+            # back to the design's flat frame of that face: inside the design face
+            flat = np.linalg.solve(inv[0], x3 - inv[1])
+            assert abs(flat[2]) < 1e-9 and design2.contains(Point(flat[0], flat[1]))
+        counts[k] = checked
+    assert counts["A"] >= 4 and counts["B"] >= 3 and counts["D"] >= 3, counts  # C: its hole only
+
+
+def test_panels_bent_before_would_hang_onto_the_die_near_the_apex(case):
+    """The mountain folds come after the turn-over, beside the valley fold bent before: its far
+    side hangs below the shoulders over U80's top near the apex (hw = 40 + 30 mm: ~70 mm along the
+    45 deg transverse fold, 3 x 70 mm along the 18 deg-off diagonal); the valley fold is made flat."""
+    _, pp = case
+    by = _by_angle(pp)
+    assert "fan apex" not in by[15].manual_reason
+    for ang, along in ((10, 70.0 / math.tan(math.radians(45.0))), (20, 70.0 / math.tan(math.radians(63.435 - 45.0)))):
+        f = by[ang]
+        assert not f.robot_ok and "fan apex" in f.manual_reason and "15 deg valley fold" in f.manual_reason
+        mm = float(f.manual_reason.split("over the fold's first ")[1].split(" mm")[0])
+        assert mm == pytest.approx(along, rel=0.03)
+        hit = apex_clearance(pp.cut, pp.reliefs[0][:2], list(pp.folds), list(pp.folds).index(f),
+                             [list(pp.folds).index(by[15])], f.die.die_v)
+        assert hit is not None and hit[1] > 0.01
+    assert f.die.die_v / 2 + JAW_WIDTH == pytest.approx(0.07)
+
+
+def test_same_direction_fan_hangs_nothing_onto_the_die():
+    # every fold a valley: the panels bent before rise toward the punch, none is flagged
+    ffp, *_ = _design(TRANSFORMS["as_drawn"])
+    folds = [(line, "valley", a) for line, a in zip(ffp.fold_lines, ffp.fold_angles)]
+    pp = plan_piece("F2", "galvanized_steel", T, ffp.cut_outline, folds)
+    assert len(pp.reliefs) == 1 and all("fan apex" not in f.manual_reason for f in pp.folds)
+
+
+def test_dxf_draws_the_relief_and_the_fold_lines(case):
+    _, pp = case
+    doc = piece_dxf_document(pp)
+    msp = doc.modelspace()
+    circles = [c for c in msp.query("CIRCLE") if c.dxf.layer == "DRILL"]
+    (x, y, d), = pp.reliefs
+    assert any(abs(c.dxf.radius - d / 2 * 1e3) < 1e-6
+               and math.dist((c.dxf.center.x, c.dxf.center.y), (x * 1e3, y * 1e3)) < 1e-6
+               for c in circles)
+    folds = [ln for ln in msp.query("LINE") if ln.dxf.layer.startswith("FOLD_")]
+    assert sorted(ln.dxf.layer for ln in folds) == ["FOLD_MOUNTAIN", "FOLD_MOUNTAIN", "FOLD_VALLEY"]
+
+
+def test_relief_too_large_for_the_faces_is_refused():
+    # a 2 mm wide sliver between two fan folds: the relief cuts the piece apart or swallows a fold
+    cut = [(0.0, 0.0), (0.4, 0.0), (0.4, 1.0), (0.0, 1.0)]
+    folds = [(((0.0, 0.6), (0.4, 1.0)), "valley", math.radians(30)), (((0.0, 0.6), (0.4, 0.998)), "mountain",
+                                                                     math.radians(30))]
+    with pytest.raises(FabricationError, match="piece F3: .*relief hole"):
+        plan_piece("F3", "galvanized_steel", T, cut, folds)

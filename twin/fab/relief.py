@@ -1,0 +1,208 @@
+"""Fans of fold lines meeting on the outline: the relief hole at the apex, and the die's clearance.
+
+A branch transition splits a face into a fan: two or more fold lines end at one point P on the
+piece's outline (the apex; piece frame, m).  P is on the outline, so the panels around it form
+an open chain: every fold of the fan bends on its own (no closure condition as at an interior
+vertex), and the flat-pattern correction of :mod:`twin.fab.flat` composes exactly, fold by fold.
+What does not work is the sheet at P itself:
+
+* **Bend zones overlap at the apex.**  A fold bends the strip ``|s| <= BA / 2`` about its line
+  (``BA = theta (Ri + K t)``, the loaded angle's).  Near P the strips of the fan's folds overlap;
+  there the sheet would have to bend about two axes at once (a doubly curved patch: stretch,
+  buckle or tear), and the flat-pattern strips of neighbouring folds cross, so the corrected
+  fold lines would cross too.  Sheet-metal practice drills a relief hole where bend lines meet;
+  here a hole of diameter :func:`relief_diameter` centred on P: it removes every pair's overlap
+  (the farthest point of any two zones' overlap from P) plus :data:`twin.fab.piece.CUT_TOLERANCE`
+  for where the fold lands on the die, at least ``2 t``, rounded up to a :data:`RELIEF_STEP`
+  drill.  Its centre is centre-punched and drilled like a bolt hole; the outline is then sheared
+  through it (a half-round notch).  The fold lines start at the notch (:func:`cut_reliefs`).
+* **Panels bent before hang onto the die near the apex.**  A fold is pressed with its faces flat
+  on the die's shoulders; a panel across another fan fold made earlier in the *other* direction
+  (before the turn-over) hangs below the shoulder plane (:func:`apex_clearance`).  Near P such a
+  panel lies over the die's top (the shoulders and the jaws, ``V/2 + JAW_WIDTH`` each side of
+  the axis) for ``(V/2 + jaw) cot(alpha)`` along the fold (``alpha`` the angle between the
+  lines), sagging by up to its distance from its fold line times ``sin(theta)``.  The cell's
+  die is one 500 mm block, so such a fold cannot be laid on it flat: :func:`twin.fab.piece.plan_piece`
+  marks it manual (the operator presses it with a die section that stops that far short of
+  the apex).  Earlier folds of the *same* direction lift their panels toward the punch, beside
+  the blade only within about the relief's radius: no conflict.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+from twin.errors import FabricationError
+
+__all__ = ["RELIEF_STEP", "JAW_WIDTH", "notch_radius", "fan_apexes", "relief_diameter", "cut_reliefs", "apex_clearance"]
+
+Pt = tuple[float, float]
+
+#: Relief-hole diameters are rounded up to this drill step (m).
+RELIEF_STEP = 0.0005
+#: Width of the die's top beside each shoulder (m): the jaw of models/air_bending_die (README).
+JAW_WIDTH = 0.03
+#: Fold-line ends this close (m) are one point; an apex this close to the outline is on it.
+_SHARED = 1e-6
+#: Quarter-circle segments of a relief's polygon in the cut (:func:`notch_radius`).
+_QUAD = 8
+#: A panel sagging less than this below the shoulder plane (m) rests on the die as flat sheet.
+_SAG_TOL = 2e-4
+
+
+def notch_radius(d: float) -> float:
+    """Corner radius (m) of the polygon standing for a relief hole of diameter ``d`` in the cut:
+    a 32-gon round the hole (its sides touch it), so the cut keeps no sheet the drill removes."""
+    return d / 2.0 / math.cos(math.pi / (4 * _QUAD))
+
+
+def _ends(line) -> tuple[Pt, Pt]:
+    (x0, y0), (x1, y1) = line
+    return (float(x0), float(y0)), (float(x1), float(y1))
+
+
+def fan_apexes(cut: Sequence[Pt], lines: Sequence[tuple[Pt, Pt]]) -> list[tuple[Pt, tuple[int, ...]]]:
+    """``[(apex, fold indices)]``: points on the outline ``cut`` (n, 2) where two or more of the
+    fold ``lines`` end together (within 1 um), in the order first met."""
+    from shapely.geometry import Point, Polygon
+
+    ring = Polygon(cut).exterior
+    out: list[tuple[Pt, list[int]]] = []
+    for k, line in enumerate(lines):
+        for e in _ends(line):
+            for p, ks in out:
+                if math.dist(p, e) <= _SHARED:
+                    if k not in ks:
+                        ks.append(k)
+                    break
+            else:
+                out.append((e, [k]))
+    return [(p, tuple(ks)) for p, ks in out if len(ks) >= 2 and ring.distance(Point(p)) <= _SHARED]
+
+
+def _ray(apex: Pt, line) -> tuple[Pt, float]:
+    """Unit direction from ``apex`` along ``line`` (away from it) and the line's length."""
+    a, b = _ends(line)
+    far = b if math.dist(a, apex) <= math.dist(b, apex) else a
+    L = math.dist(apex, far)
+    return ((far[0] - apex[0]) / L, (far[1] - apex[1]) / L), L
+
+
+def _zone(apex: Pt, u: Pt, L: float, b: float):
+    """The bend zone of a fan fold: the strip ``|s| <= b`` from the apex along ``u`` (shapely)."""
+    from shapely.geometry import Polygon
+
+    n = (-u[1], u[0])
+    ax, ay = apex
+    return Polygon([(ax + n[0] * b, ay + n[1] * b), (ax - n[0] * b, ay - n[1] * b),
+                    (ax + u[0] * L - n[0] * b, ay + u[1] * L - n[1] * b),
+                    (ax + u[0] * L + n[0] * b, ay + u[1] * L + n[1] * b)])
+
+
+def relief_diameter(apex: Pt, lines: Sequence[tuple[Pt, Pt]], half_widths: Sequence[float], thickness: float,
+                    tolerance: float) -> float:
+    """Diameter (m) of the relief hole at ``apex`` for the fan ``lines`` with bend-zone half
+    widths ``half_widths`` (``BA / 2`` each, m): twice the farthest point of any two zones'
+    overlap from the apex plus ``tolerance``, at least ``2 thickness``, rounded up to
+    :data:`RELIEF_STEP` (module docstring)."""
+    zones = []
+    for line, b in zip(lines, half_widths):
+        u, L = _ray(apex, line)
+        zones.append(_zone(apex, u, L, b))
+    reach = 0.0
+    for i in range(len(zones)):
+        for j in range(i + 1, len(zones)):
+            ov = zones[i].intersection(zones[j])
+            for g in getattr(ov, "geoms", [ov]):
+                if g.geom_type == "Polygon" and not g.is_empty:
+                    reach = max(reach, max(math.dist(apex, q) for q in g.exterior.coords))
+    d = max(2.0 * (reach + tolerance), 2.0 * thickness)
+    return math.ceil(d / RELIEF_STEP - 1e-9) * RELIEF_STEP
+
+
+def cut_reliefs(cut: Sequence[Pt], lines: Sequence[tuple[Pt, Pt]], reliefs: Sequence[tuple[Pt, float]],
+                piece: str = "?") -> tuple[list[Pt], list[tuple[Pt, Pt]]]:
+    """``(cut, lines)`` with a hole of diameter ``d`` cut at each ``(apex, d)`` of ``reliefs``
+    (the outline goes round it: a half-round notch, :func:`notch_radius`) and every fold line that ends at an
+    apex starting on the notch instead (its other end kept, its direction kept).
+
+    Raises:
+        FabricationError: a relief that cuts the piece in two or swallows a fold line.
+    """
+    from shapely.geometry import LineString, Point, Polygon
+    from shapely.geometry.polygon import orient
+
+    poly = Polygon(cut)
+    for apex, d in reliefs:
+        poly = poly.difference(Point(apex).buffer(notch_radius(d), quad_segs=_QUAD))
+        if poly.geom_type != "Polygon" or poly.is_empty:
+            raise FabricationError(f"piece {piece}: the {d * 1e3:.1f} mm relief hole at ({apex[0] * 1e3:.1f}, "
+                                   f"{apex[1] * 1e3:.1f}) mm cuts the piece apart; the fan's faces are too narrow "
+                                   f"for their bend zones")
+    poly = orient(poly, 1.0)
+    out = []
+    for k, line in enumerate(lines):
+        a, b = _ends(line)
+        hit = [(p, d) for p, d in reliefs if min(math.dist(p, a), math.dist(p, b)) <= _SHARED]
+        if not hit:
+            out.append((a, b))
+            continue
+        apex, d = hit[0]
+        inter = poly.intersection(LineString([a, b]))
+        segs = [g for g in getattr(inter, "geoms", [inter]) if g.geom_type == "LineString" and g.length > 0]
+        far = b if math.dist(a, apex) <= _SHARED else a
+        seg = min(segs, key=lambda g: g.distance(Point(far))) if segs else None
+        if seg is None or seg.distance(Point(far)) > 1e-9:
+            raise FabricationError(f"piece {piece}: fold {k + 1} lies inside the {d * 1e3:.1f} mm relief hole at "
+                                   f"its apex ({apex[0] * 1e3:.1f}, {apex[1] * 1e3:.1f}) mm")
+        near = max(seg.coords, key=lambda q: math.dist(q, far))
+        near = (float(near[0]), float(near[1]))
+        out.append((near, far) if far == b else (far, near))
+    return [(float(x), float(y)) for x, y in poly.exterior.coords[:-1]], out
+
+
+def apex_clearance(cut: Sequence[Pt], apex: Pt, folds: Sequence, k: int, done: Sequence[int],
+                   die_v: float) -> tuple[float, float, int] | None:
+    """Does a panel bent before hang onto the die when fan fold ``k`` (index into ``folds``,
+    :class:`~twin.records.fab.FoldSpec`) is laid on it (module docstring)?
+
+    ``done``: the fan folds at ``apex`` already made; ``die_v``: the die's opening (m).
+    Returns ``(length from the apex along fold k over which it does, deepest sag m, the
+    earlier fold j whose panel sags)`` or ``None`` when nothing sags onto the die's top.  First
+    order: each earlier fold's far side (from fold k) is turned by its own angle alone.
+    """
+    from shapely.geometry import Polygon
+
+    fk = folds[k]
+    u, L = _ray(apex, fk.line)
+    hw = die_v / 2.0 + JAW_WIDTH
+    sheet = Polygon(cut).buffer(0)
+    worst = None
+    for j in done:
+        fj = folds[j]
+        if j == k or fj.direction == fk.direction:
+            continue  # made the same way up: its panel rises toward the punch side, off the die
+        v, Lj = _ray(apex, fj.line)
+        nv = (-v[1], v[0])
+        side = 1.0 if (u[0] * nv[0] + u[1] * nv[1]) < 0 else -1.0  # the far side of j from k
+        big = 10.0 * (L + Lj)
+        # the far side, where the panel sags more than _SAG_TOL (that far from j's line)
+        o = (apex[0] + side * nv[0] * _SAG_TOL / math.sin(fj.target_angle_rad),
+             apex[1] + side * nv[1] * _SAG_TOL / math.sin(fj.target_angle_rad))
+        half = Polygon([(o[0] - v[0] * big, o[1] - v[1] * big), (o[0] + v[0] * big, o[1] + v[1] * big),
+                        (o[0] + v[0] * big + side * nv[0] * big, o[1] + v[1] * big + side * nv[1] * big),
+                        (o[0] - v[0] * big + side * nv[0] * big, o[1] - v[1] * big + side * nv[1] * big)])
+        top = _zone(apex, u, L, hw).difference(_zone(apex, u, L, die_v / 2.0))  # shoulders' tops and jaws
+        over = sheet.intersection(half).intersection(top)
+        sag_max, t_max = 0.0, 0.0
+        for g in getattr(over, "geoms", [over]):
+            if g.geom_type != "Polygon" or g.is_empty:
+                continue
+            for q in g.exterior.coords:
+                sag = side * ((q[0] - apex[0]) * nv[0] + (q[1] - apex[1]) * nv[1]) * math.sin(fj.target_angle_rad)
+                sag_max = max(sag_max, sag)
+                t_max = max(t_max, (q[0] - apex[0]) * u[0] + (q[1] - apex[1]) * u[1])
+        if sag_max > 0 and (worst is None or t_max > worst[0]):
+            worst = (t_max, sag_max, j)
+    return worst
