@@ -251,6 +251,9 @@ def isometry(P, idx):
     CX = np.empty((k, 3))
     CU = np.empty((k, 2))
     S = np.empty((3, 3))
+    M = np.empty((3, 2))  # work space: no array made per member
+    R = np.empty((3, 2))
+    N = np.empty((3, 2))
     for m in range(g):
         _centred(P, idx[m, :k], k, CX)
         u0 = 0.0
@@ -263,17 +266,15 @@ def isometry(P, idx):
         for i in range(k):
             CU[i, 0] = P[idx[m, k + i], 0] - u0
             CU[i, 1] = P[idx[m, k + i], 1] - u1
-        M = np.zeros((3, 2))
+        M[:] = 0.0
         for i in range(k):
             for a in range(3):
                 M[a, 0] += CX[i, a] * CU[i, 0]
                 M[a, 1] += CX[i, a] * CU[i, 1]
-        R = np.empty((3, 2))
         if not _polar(M, R):
             bad[m] = True
             continue
         # one majorisation step R <- polar(S R + M), S = CX^T CX (see Isometry)
-        N = np.empty((3, 2))
         for a in range(3):
             for b in range(3):
                 S[a, b] = 0.0

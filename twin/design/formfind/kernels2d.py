@@ -195,9 +195,12 @@ def edge_match(P, idx):
     mean length (g, 4, 3)."""
     g = idx.shape[0]
     out = np.empty((g, 4, 3))
+    da = np.empty(3)  # work space: no array made per member
+    db = np.empty(3)
     for m in range(g):
-        da = 0.5 * (P[idx[m, 0]] - P[idx[m, 1]])
-        db = 0.5 * (P[idx[m, 2]] - P[idx[m, 3]])
+        for a in range(3):
+            da[a] = 0.5 * (P[idx[m, 0], a] - P[idx[m, 1], a])
+            db[a] = 0.5 * (P[idx[m, 2], a] - P[idx[m, 3], a])
         la = 2.0 * np.sqrt(da[0] ** 2 + da[1] ** 2 + da[2] ** 2)
         lb = 2.0 * np.sqrt(db[0] ** 2 + db[1] ** 2 + db[2] ** 2)
         L = 0.5 * (la + lb)
