@@ -270,3 +270,70 @@ def test_relief_too_large_for_the_faces_is_refused():
                                                                      math.radians(30))]
     with pytest.raises(FabricationError, match="piece F3: .*relief hole"):
         plan_piece("F3", "galvanized_steel", T, cut, folds)
+
+
+def _robot_fan(mirror: bool = False):
+    """A fan the robot folds: 0.3 x 0.6 m, 0.5 mm aluminium (U20), all valley (nothing bent before
+    hangs onto the die), transverse fold at y = 0.35 (10 deg), diagonals to (0.3, 0.6) (15 deg) and
+    (0.15, 0.6) (20 deg); ``mirror``: the apex on the right side."""
+    w, l, y1 = 0.3, 0.6, 0.35
+
+    def tf(x, y):
+        return (w - x, y) if mirror else (x, y)
+
+    cut = _ccw([tf(*q) for q in ((0.0, 0.0), (w, 0.0), (w, l), (0.0, l))])
+    folds = [((tf(0.0, y1), tf(w, y1)), "valley", math.radians(10)), ((tf(0.0, y1), tf(w, l)), "valley",
+                                                                     math.radians(15)),
+             ((tf(0.0, y1), tf(w / 2, l)), "valley", math.radians(20))]
+    return plan_piece("R1", "aluminium", 0.0005, cut, folds)
+
+
+@pytest.mark.parametrize("mirror", [False, True])
+def test_robot_lays_each_fan_fold_on_the_die_axis(mirror):
+    """The motion plan turns the piece so that each fold line, diagonal or not, lies on the die's
+    x axis: the cup, at the plan's grip point, sits where the fold's frame puts it (either way
+    round, shifted along the die at most by the room the die leaves), the presses on the axis."""
+    from twin.fab.motion import DEFAULT_CELL, motion_plan_for_piece, reach_violations
+    from twin.stock.materials import get_material
+
+    pp = _robot_fan(mirror)
+    assert len(pp.reliefs) == 1 and all(f.robot_ok for f in pp.folds)
+    mp = motion_plan_for_piece(pp, get_material("aluminium").density)
+    assert mp.handling == "robot" and not reach_violations(mp)
+    g = np.array(pp.grip[:2])
+    placed = [m for m in mp.moves if m.comment.startswith("over the die, fold ")]
+    assert len(placed) == 3
+    for m in placed:
+        f = pp.folds[int(m.comment.split("fold ")[1].split(" ")[0]) - 1]
+        a, b = np.array(f.line[0]), np.array(f.line[1])
+        phi = math.atan2(*(b - a)[::-1])
+        room = 0.5 * (DEFAULT_CELL.die_length - np.linalg.norm(b - a))
+        ok = False
+        for ph in (phi, phi + math.pi):
+            c, s = math.cos(ph), math.sin(ph)
+            d = g - (a + b) / 2
+            x, y = c * d[0] + s * d[1], -s * d[0] + c * d[1]
+            ok |= abs(m.position[1] - y) < 1e-6 and abs(m.position[0] - x) <= room + 1e-6
+        assert ok, (m.comment, m.position)
+    presses = [m for m in mp.moves if m.comment.startswith("punch over fold")]
+    assert len(presses) == sum(len(f.strokes) for f in pp.folds) and all(abs(m.position[1]) < 1e-12 for m in presses)
+
+
+@pytest.mark.slow
+@pytest.mark.mujoco
+def test_robot_fan_program_runs_in_the_twin(tmp_path):
+    """The fan's KRL program on the twin's KR 6 R900 sixx (8 s): every target reached, home at the end."""
+    krl = pytest.importorskip("twin.comms.krl")
+    from twin.comms.backend import make_backend
+    from twin.comms.krl.interp import IOBus
+    from twin.fab.krl import write_krl
+    from twin.fab.motion import IO, motion_plan_for_piece
+    from twin.stock.materials import get_material
+
+    mp = motion_plan_for_piece(_robot_fan(), get_material("aluminium").density)
+    src, _ = write_krl(mp, tmp_path)
+    prog, decls = krl.load_program(src)
+    res = krl.run_program(prog, decls, make_backend("mujoco"), io=IOBus(inputs={IO["vacuum_ok_in"]: True,
+                                                                                IO["operator_ok_in"]: True}))
+    s = res.summary()
+    assert s["motions"] == len(mp.moves) and not s["truncated"] and s["final_deviation_mm"] < 0.1

@@ -137,3 +137,20 @@ def test_panel_bent_before_props_the_sheet_when_it_touches_the_die():
     assert abs(math.degrees(sectional.loaded_angle - expect)) < 0.1
     assert math.degrees(everything.loaded_angle - expect) > 2.0
     assert math.degrees(folds[v].target_angle_rad - everything.fold_angles[v]) > 2.0
+
+
+@pytest.mark.parametrize("mirror", [False, True])
+def test_robot_fan_rehearses_clean(mirror):
+    """The all-valley thin fan the robot folds (tests/fab's _robot_fan): gripped, laid on U20 with
+    each diagonal on the die axis, pressed: every fold within 0.1 deg, nothing left to the operator."""
+    from test_fab_fan_folds import _robot_fan
+
+    from twin.fab.tooling import DIE_SET
+    from twin.records.fab import FabPlan
+    from twin.sim.rehearse import rehearse_plan
+
+    pp = _robot_fan(mirror)
+    r = rehearse_plan(FabPlan(pieces=(pp,), tooling=DIE_SET[0], dies=DIE_SET), media=False).pieces[0]
+    assert r.verdict == "ok", r.reasons
+    assert len(r.folds) == 3 and all(abs(f.error_deg) < 0.1 for f in r.folds), r.folds
+    assert not r.manual
