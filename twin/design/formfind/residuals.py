@@ -296,6 +296,38 @@ def outside_distance(built: Built, P: np.ndarray, pieces: list[int]) -> float:
     return float(built.check_regions.closest_boundary(q[bad], r[bad])[1].max())
 
 
+_OUTLINES: dict = {}
+
+
+def _outline(outline: np.ndarray) -> tuple[bool, bool, object]:
+    """A stock outline (k, 2) as the boundary tests see it: ``(concave, strictly convex,
+    allowed)``.  ``concave``: invalid, or its hull larger by 1e-9 of its area (what
+    :func:`concave_pieces` reports); ``strictly convex``: valid with no corner turning the
+    other way, not even by round-off; ``allowed``: the outline grown by the 1 µm tolerance,
+    prepared.  Remembered per outline (the generative loop builds hundreds of models from
+    one stock)."""
+    o = np.asarray(outline, dtype=float)
+    key = (o.shape, o.tobytes())
+    hit = _OUTLINES.get(key)
+    if hit is None:
+        import shapely
+        from shapely.geometry import Polygon
+
+        if len(_OUTLINES) > 4096:
+            _OUTLINES.clear()
+        poly = Polygon(o)
+        valid = poly.is_valid
+        concave = not valid or poly.convex_hull.area - poly.area > 1e-9 * max(poly.area, 1e-300)
+        prv, nxt = np.roll(o, 1, axis=0), np.roll(o, -1, axis=0)
+        turn = (o[:, 0] - prv[:, 0]) * (nxt[:, 1] - o[:, 1]) - (o[:, 1] - prv[:, 1]) * (nxt[:, 0] - o[:, 0])
+        twice = float(np.sum(o[:, 0] * nxt[:, 1] - nxt[:, 0] * o[:, 1]))  # twice the signed area
+        strict = valid and not concave and twice != 0.0 and bool(np.all(turn * np.sign(twice) >= 0.0))
+        allowed = (poly if valid else poly.buffer(0)).buffer(_TOL)
+        shapely.prepare(allowed)
+        hit = _OUTLINES[key] = (concave, strict, allowed)
+    return hit
+
+
 def concave_pieces(built: Built) -> np.ndarray:
     """Indices of the pieces whose stock outline is not convex, (c,) int.
 
@@ -304,41 +336,24 @@ def concave_pieces(built: Built) -> np.ndarray:
     holds that hull; only concave outlines need the polygon test (1 of the canopy's 78)."""
     hit = getattr(built, "_concave", None)
     if hit is None:
-        from shapely.geometry import Polygon
-
-        out = []
-        for k, ps in enumerate(built.model.pieces):
-            poly = Polygon(np.asarray(ps.outline, dtype=float))
-            if not poly.is_valid or poly.convex_hull.area - poly.area > 1e-9 * max(poly.area, 1e-300):
-                out.append(k)
-        hit = built._concave = np.asarray(out, dtype=np.int64)
+        hit = built._concave = np.array([k for k, ps in enumerate(built.model.pieces) if _outline(ps.outline)[0]],
+                                        dtype=np.int64)
     return hit
 
 
 def exact_violations(built: Built, P: np.ndarray, pieces=None) -> list[int]:
     """Indices of the pieces (of ``pieces``, default all) whose cut polygon (faces' union plus
     flaps, :func:`cut_polygons`) is not inside their stock outline (within 1 µm): the exact
-    test behind ``boundary_violations`` (~15 ms for the canopy's 86 pieces)."""
-    from shapely.geometry import Polygon
-
-    m = built.model
-    allowed = getattr(built, "_allowed", None)
-    if allowed is None:  # the stock outlines grown by the tolerance, prepared once per build
-        import shapely
-
-        allowed = []
-        for ps in m.pieces:
-            outline = Polygon(np.asarray(ps.outline, dtype=float))
-            if not outline.is_valid:
-                outline = outline.buffer(0)
-            allowed.append(outline.buffer(_TOL))
-        shapely.prepare(allowed)
-        built._allowed = allowed
+    test behind ``boundary_violations``.  With ``pieces`` left out, a strictly convex outline
+    that holds every pattern point and flap corner (:func:`fast_check`) is passed without
+    the polygon: the cut lies in those points' hull, so inside (what the polygon test would
+    say, the 1 µm tolerance covering the corners' round-off); the others take the polygon test."""
+    outlines = [_outline(ps.outline) for ps in built.model.pieces]
     if pieces is None:
-        cuts = cut_polygons(built, P)
-        return [pc for pc in range(len(m.pieces)) if not allowed[pc].contains(cuts[pc])]
+        sure = fast_check(built, P) & np.array([o[1] for o in outlines], dtype=bool)
+        pieces = np.flatnonzero(~sure)
     pieces = [int(pc) for pc in pieces]
-    return [pc for pc, cut in zip(pieces, _cut_polygons(built, P, pieces)) if not allowed[pc].contains(cut)]
+    return [pc for pc, cut in zip(pieces, _cut_polygons(built, P, pieces)) if not outlines[pc][2].contains(cut)]
 
 
 def residuals(built: Built, P: np.ndarray, exact_boundary: bool = True) -> dict:
