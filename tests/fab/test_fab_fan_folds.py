@@ -337,3 +337,33 @@ def test_robot_fan_program_runs_in_the_twin(tmp_path):
                                                                                 IO["operator_ok_in"]: True}))
     s = res.summary()
     assert s["motions"] == len(mp.moves) and not s["truncated"] and s["final_deviation_mm"] < 0.1
+
+
+# The design engine's fan (arch stock without lanes, the corrugation 1 -> 2 at a = 0.5, piece W5 as
+# form-found; a piece turned bottom up, so the kinds are the top face's): the apex at a corner of
+# the left flap, the 48.5 deg diagonal ending at the V between the end edge's two joint flaps,
+# whose 45 deg chamfer lies 8 deg off the diagonal's continuation
+W5_CUT = ((0.27332, 0.02328), (0.27938, 0.1942), (0.26492, 0.20972), (0.27976, 0.22488), (0.27801, 0.38989),
+          (0.26286, 0.40473), (0.01515, 0.42986), (0.00016, 0.41485), (0.00033, 0.03466), (0.01533, 0.01967),
+          (0.2578, 0.00882))
+W5_FOLDS = ((((0.26286, 0.40473), (0.01533, 0.01967)), "mountain", 1.05377),
+            (((0.26492, 0.20972), (0.01533, 0.01967)), "valley", 0.84688))
+
+
+def test_design_engines_fan_with_a_diagonal_into_the_flaps_v():
+    """The diagonal's end at the V: the chamfer within 45 deg of its continuation read as sheet going
+    on beside it, and the square stop of its strip crossed the outline (refused, before and without
+    the relief); the continuation runs into the notch, so the strip is trimmed by the outline.  The
+    relief at the corner apex is large: two steep folds 20 deg apart on U80's 12.8 mm radius."""
+    pp = plan_piece("W5", "galvanized_steel", T, W5_CUT, W5_FOLDS)
+    cut = Polygon(pp.cut)
+    assert cut.is_valid and Polygon(W5_CUT).buffer(CUT_TOLERANCE).contains(cut)
+    (x, y, d), = pp.reliefs
+    assert math.dist((x, y), (0.01533, 0.01967)) < 1e-3 and 0.07 < d < 0.09
+    end = next(f for f in pp.folds if math.dist(f.line[0], (0.26492, 0.20972)) < 1e-3)
+    # the end stays in the V (within the other fold's shift, 0.4-0.7 mm here)
+    assert cut.exterior.distance(Point(end.line[0])) < max(-f.flat_correction_m for f in pp.folds) / 2
+    assert all(f.die.name == "U80" for f in pp.folds)
+    # the flap's bolt hole that the relief would take: refused, naming the relief
+    with pytest.raises(FabricationError, match="relief hole at the fan apex"):
+        plan_piece("W5", "galvanized_steel", T, W5_CUT, W5_FOLDS, drill=[(0.0239, 0.0424)])

@@ -40,6 +40,11 @@ _MERGE_CAP = 1e-4
 #: the sheet goes on beside the fold there (a joint flap along part of an edge): the fold's strip
 #: stops square at that end.  A steeper edge crosses the bend zone and is trimmed with it.
 _CONTINUE_ANGLE = math.radians(45.0)
+#: A fold end whose square stop crosses the outline: its continuation is probed this far (m) and
+#: runs into a notch when the probe lies further outside the sheet than this angle's sine times
+#: that (:func:`_into_notch`).
+_GAP_PROBE = 1e-3
+_GAP_ANGLE = math.radians(3.0)
 #: A fold end this close to the outline (m) is on it.
 _ON_OUTLINE = 1e-6
 
@@ -206,22 +211,42 @@ def _close_up(poly: list[Pt], p0: Pt, u: Pt, n: Pt, L: float, h: float
     cont0 = _continues(E0, (chain_m[1], chain_p[-2]), (-u[0], -u[1]))
     cont1 = _continues(E1, (chain_m[-2], chain_p[1]), u)
     big = 10.0 * (math.sqrt(P.area) + L + abs(p0[0]) + abs(p0[1]))
-    t0 = e0 if cont0 else -big
-    t1 = e1 if cont1 else big
-    # the part the sheet goes on with past a fold end (the body beside a joint flap) keeps its place
-    going_on = set(cont0) | set(cont1)
-    off = -h if going_on == {0} else h if going_on == {1} else 0.0
-    out = []
-    for chain, sig in ((chain_m, -1.0), (chain_p, 1.0)):
-        sh = off - sig * h
-        out += [(q[0] + sh * n[0], q[1] + sh * n[1]) for q in _trim(chain, p0, u, n, sig, h, t0, t1)]
-    out = _clean(out, h)
-    res = Polygon(out)
-    if len(out) < 3 or not res.is_valid or res.area <= 0:
+
+    def corrected(cont0, cont1):
+        t0 = e0 if cont0 else -big
+        t1 = e1 if cont1 else big
+        # the part the sheet goes on with past a fold end (the body beside a joint flap) keeps its place
+        going_on = set(cont0) | set(cont1)
+        off = -h if going_on == {0} else h if going_on == {1} else 0.0
+        out = []
+        for chain, sig in ((chain_m, -1.0), (chain_p, 1.0)):
+            sh = off - sig * h
+            out += [(q[0] + sh * n[0], q[1] + sh * n[1]) for q in _trim(chain, p0, u, n, sig, h, t0, t1)]
+        out = _clean(out, h)
+        res = Polygon(out)
+        return out, off, len(out) >= 3 and res.is_valid and res.area > 0
+
+    out, off, ok = corrected(cont0, cont1)
+    if not ok and (cont0 or cont1):
+        # an end in a notch whose side lies within _CONTINUE_ANGLE of the fold's continuation (a fan's
+        # diagonal at the V between two joint flaps' chamfers): the square stop crossed the outline;
+        # where the continuation leaves the sheet at once the strip is trimmed by the outline instead
+        out, off, ok = corrected(*(c if not _into_notch(P, e, d) else []
+                                   for c, e, d in ((cont0, E0, (-u[0], -u[1])), (cont1, E1, u))))
+    if not ok:
         raise FabricationError("the flat pattern corrected for the bend allowance is not a simple polygon "
                                "(folds too close together for their bend zones, or a fold ending square "
                                "beside sheet that goes on: cut a bend relief there)")
     return out, Polygon(chain_m), Polygon(chain_p), off
+
+
+def _into_notch(poly, e: Pt, out: Pt) -> bool:
+    """Does the fold line's continuation ``out`` (unit) past its end ``e`` leave the sheet ``poly``
+    (shapely) at once: :data:`_GAP_PROBE` on, further outside than :data:`_GAP_ANGLE` allows?"""
+    from shapely.geometry import Point
+
+    q = Point(e[0] + out[0] * _GAP_PROBE, e[1] + out[1] * _GAP_PROBE)
+    return poly.distance(q) > _GAP_PROBE * math.sin(_GAP_ANGLE)
 
 
 def _side(q: Pt, part_m, part_p) -> float:

@@ -365,9 +365,13 @@ def plan_piece(piece_id: str, metal: str, thickness: float, cut: Sequence[Pt],
         if d0 not in inner:
             inner[d0] = poly.buffer(-min_edge_distance(d0) + 1e-6)
         if not inner[d0].contains(Point(h)):
+            near = [(c, d) for c, d in reliefs if math.dist(c, h) < notch_radius(d) + min_edge_distance(d0) + 1e-6]
+            why = "".join(f"; the {d * 1e3:.1f} mm relief hole at the fan apex ({c[0] * 1e3:.1f}, {c[1] * 1e3:.1f}) "
+                          f"mm cuts into it (the fan's bend zones overlap that far: bent less, on a narrower die, "
+                          f"or the joint's holes kept clear of the apex)" for c, d in near)
             raise FabricationError(
                 f"piece {piece_id}: drill hole of {d0 * 1e3:.1f} mm at ({h[0] * 1e3:.1f}, {h[1] * 1e3:.1f}) mm is "
-                f"closer than {min_edge_distance(d0) * 1e3:.2f} mm to the cut edge (1.5 d0 + the cut tolerance)"
+                f"closer than {min_edge_distance(d0) * 1e3:.2f} mm to the cut edge (1.5 d0 + the cut tolerance){why}"
             )
     # the notch of a relief comes from its drilled hole: its centre is punched, not the arc's corners
     shift = sum(-(f.flat_correction_m or 0.0) for f in fold_specs) + 1e-6
