@@ -26,6 +26,8 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
 
 from twin.design.formfind.model import FormModel, PieceSpec, Weights
 from twin.design.formfind.solve import FormResult, form_find, to_record
@@ -34,22 +36,6 @@ from twin.records.design import MeshGraph
 from twin.records.formfind import FormFound
 
 __all__ = ["model_from_graph", "form_find_graph", "write_formfound", "surface_query"]
-
-
-class _DSU:
-    def __init__(self, n: int) -> None:
-        self.p = list(range(n))
-
-    def find(self, a: int) -> int:
-        while self.p[a] != a:
-            self.p[a] = self.p[self.p[a]]
-            a = self.p[a]
-        return a
-
-    def union(self, a: int, b: int) -> None:
-        ra, rb = self.find(a), self.find(b)
-        if ra != rb:
-            self.p[max(ra, rb)] = min(ra, rb)
 
 
 def surface_query(scene_or_surface):
@@ -116,13 +102,17 @@ def model_from_graph(graph: MeshGraph, target=None, weights: Weights | None = No
     X2 = np.asarray(graph.vertices_2d, dtype=float)
     X3 = np.asarray(graph.vertices_3d, dtype=float)
     vp = np.asarray(graph.vertex_piece, dtype=np.int64)
-    dsu = _DSU(V)
-    for e in graph.neighbour_edges:
-        for v, w in zip(e.a, e.b):
-            if not (0 <= v < V and 0 <= w < V):
+    ea = np.array([v for e in graph.neighbour_edges for v in e.a], dtype=np.int64)
+    eb = np.array([w for e in graph.neighbour_edges for w in e.b], dtype=np.int64)
+    if len(ea) != len(eb) or np.any((ea < 0) | (ea >= V) | (eb < 0) | (eb >= V)):
+        for e in graph.neighbour_edges:
+            if len(e.a) != len(e.b) or not all(0 <= v < V for v in (*e.a, *e.b)):
                 raise FormFindingError(f"mesh graph {graph.scene!r}: neighbour edge {e.a}-{e.b} out of range")
-            dsu.union(int(v), int(w))
-    roots = np.array([dsu.find(v) for v in range(V)])
+    # vertices that meet, merged: each named by the smallest graph vertex it merges
+    _, comp = connected_components(sp.coo_matrix((np.ones(len(ea)), (ea, eb)), shape=(V, V)), directed=False)
+    first = np.full(V, V, dtype=np.int64)
+    np.minimum.at(first, comp, np.arange(V))
+    roots = first[comp]
     uniq, vertex_of = np.unique(roots, return_inverse=True)
     n3 = len(uniq)
     X = np.zeros((n3, 3))
@@ -134,30 +124,36 @@ def model_from_graph(graph: MeshGraph, target=None, weights: Weights | None = No
     if gap > 1e-3:
         raise FormFindingError(f"mesh graph {graph.scene!r}: vertices that meet are {gap * 1e3:.1f} mm apart "
                                "in the initial placement (expected coincident)")
-    faces, pattern = [], []
     fp = np.asarray(graph.face_piece, dtype=np.int64)
-    for fi, f in enumerate(graph.faces):
-        if any(vp[v] != fp[fi] for v in f):
-            raise FormFindingError(f"mesh graph {graph.scene!r}: face {fi} mixes vertices of several pieces")
-        faces.append(tuple(int(vertex_of[v]) for v in f))
-        pattern.append(X2[list(f)])
+    flat = np.array([v for f in graph.faces for v in f], dtype=np.int64)
+    flen = [len(f) for f in graph.faces]
+    mixed = np.flatnonzero(np.repeat(fp, flen) != vp[flat])
+    if mixed.size:
+        fi = int(np.searchsorted(np.cumsum(flen), mixed[0], side="right"))
+        raise FormFindingError(f"mesh graph {graph.scene!r}: face {fi} mixes vertices of several pieces")
+    cut = np.cumsum(flen)[:-1]
+    merged = vertex_of[flat].tolist()
+    faces = [tuple(merged[s - k:s]) for s, k in zip(np.cumsum(flen).tolist(), flen)]
+    pattern = np.split(X2[flat], cut)
     pieces = [PieceSpec(piece_id=graph.pieces[k], outline=np.asarray(graph.outlines[k], dtype=float), margin=margin)
               for k in range(npc)]
+    vo = vertex_of.tolist()
+    vpl = vp.tolist()
     fold_angles = {}
     for fe in graph.fold_edges:
-        i, j = int(vertex_of[fe.v0]), int(vertex_of[fe.v1])
+        i, j = vo[fe.v0], vo[fe.v1]
         sgn = 1.0 if fe.kind == "mountain" else -1.0
         fold_angles[(i, j)] = sgn * float(fe.target_angle)
     fold_signs, joint_overlap, flap_side = {}, {}, {}
     seam_edges: list[tuple[int, int]] = []
     for e in graph.neighbour_edges:
-        i, j = int(vertex_of[e.a[0]]), int(vertex_of[e.a[1]])
+        i, j = vo[e.a[0]], vo[e.a[1]]
         if e.kind == "joint":
             joint_overlap[(i, j)] = 0.5 * float(e.overlap)
             flap_side[(i, j)] = -1
         else:
             joint_overlap[(i, j)] = float(seam_flap)
-            flap_side[(i, j)] = int(vp[e.a[0]])
+            flap_side[(i, j)] = vpl[e.a[0]]
             seam_edges.append((i, j))
     anchors = np.unique(vertex_of[np.asarray(graph.anchors, dtype=np.int64)]) if graph.anchors else np.zeros(0, int)
     slides = {}
