@@ -367,3 +367,29 @@ def test_design_engines_fan_with_a_diagonal_into_the_flaps_v():
     # the flap's bolt hole that the relief would take: refused, naming the relief
     with pytest.raises(FabricationError, match="relief hole at the fan apex"):
         plan_piece("W5", "galvanized_steel", T, W5_CUT, W5_FOLDS, drill=[(0.0239, 0.0424)])
+
+
+def test_mixed_fan_is_ordered_to_leave_the_robot_most_folds():
+    """The thin fan with the brief's directions (transverse and outer diagonal mountain, the middle
+    one valley): valley first (the rule: its largest angle is smaller) hangs the valley fold's far
+    side onto the die beside both mountain folds (47 and 112 mm from the apex on U20); mountains
+    first leaves only the valley fold beside sagging panels: two robot folds instead of one."""
+    w, l, y1 = 0.3, 0.6, 0.35
+    cut = ((0.0, 0.0), (w, 0.0), (w, l), (0.0, l))
+    folds = [(((0.0, y1), (w, y1)), "mountain", math.radians(10)), (((0.0, y1), (w, l)), "valley", math.radians(15)),
+             (((0.0, y1), (w / 2, l)), "mountain", math.radians(20))]
+    pp = plan_piece("R2", "aluminium", 0.0005, cut, folds)
+    assert [(f.direction, round(math.degrees(f.target_angle_rad))) for f in pp.folds] == [
+        ("mountain", 10), ("mountain", 20), ("valley", 15)]
+    assert [f.robot_ok for f in pp.folds] == [True, True, False]
+    assert "fan apex" in pp.folds[2].manual_reason and "mountain fold" in pp.folds[2].manual_reason
+    # the rule's order, for comparison: one robot fold
+    from twin.fab.piece import _clear_apexes, fold_order
+
+    import dataclasses
+
+    specs = sorted((dataclasses.replace(f, robot_ok=True, manual_reason="") for f in pp.folds),
+                   key=lambda f: f.target_angle_rad)
+    assert fold_order(specs)[0].direction == "valley"
+    assert sum(f.robot_ok for f in _clear_apexes(pp.cut, specs, fold_order(specs), [(pp.reliefs[0][:2],
+                                                                                      pp.reliefs[0][2])])) == 1

@@ -154,3 +154,23 @@ def test_robot_fan_rehearses_clean(mirror):
     assert r.verdict == "ok", r.reasons
     assert len(r.folds) == 3 and all(abs(f.error_deg) < 0.1 for f in r.folds), r.folds
     assert not r.manual
+
+
+def test_mixed_thin_fan_rehearses_with_the_turn_over():
+    """The thin fan of both directions, mountains first (fab's order for it): the two mountain folds
+    by the robot with the piece turned over, the valley fold manual on its die; all within 0.1 deg."""
+    from twin.fab.piece import plan_piece
+    from twin.fab.tooling import DIE_SET
+    from twin.records.fab import FabPlan
+    from twin.sim.rehearse import rehearse_plan
+
+    cut = ((0.0, 0.0), (0.3, 0.0), (0.3, 0.6), (0.0, 0.6))
+    pp = plan_piece("R2", "aluminium", 0.0005, cut, [
+        (((0.0, 0.35), (0.3, 0.35)), "mountain", math.radians(10)),
+        (((0.0, 0.35), (0.3, 0.6)), "valley", math.radians(15)),
+        (((0.0, 0.35), (0.15, 0.6)), "mountain", math.radians(20))])
+    assert [f.robot_ok for f in pp.folds] == [True, True, False]
+    r = rehearse_plan(FabPlan(pieces=(pp,), tooling=DIE_SET[0], dies=DIE_SET), media=False).pieces[0]
+    assert r.verdict == "ok", r.reasons
+    assert len(r.folds) == 3 and all(abs(f.error_deg) < 0.1 for f in r.folds), r.folds
+    assert any("turned over" in n for n in r.notes) and any("fan apex" in m for m in r.manual)

@@ -19,8 +19,9 @@ drill centre keeps at least the standard's minimum edge distance 1.5 d0 plus tha
 from the cut outline (:data:`MIN_EDGE_DISTANCE`).
 
 Fold order (:func:`fold_order`): the folds of one direction together, so the piece is turned
-over at most once; the direction with the smaller largest angle first; within it the folds
-on one die together, small angles first.
+over at most once; the direction with the smaller largest angle first (on a piece with a fan of
+both directions the other one when that leaves the robot more of them, see below); within it
+the folds on one die together, small angles first.
 A punch from above makes valley folds with the top face up and mountain folds with it down;
 whatever was bent before hangs below the sheet after the turn-over, so what is bent before
 should be shallow.
@@ -181,20 +182,19 @@ def grip_pose(cut: Sequence[Pt], fold_lines: Iterable[tuple[Pt, Pt]] = (), holes
     return (float(p.x), float(p.y), yaw)
 
 
-def fold_order(folds: Sequence[FoldSpec]) -> list[FoldSpec]:
+def fold_order(folds: Sequence[FoldSpec], first: str | None = None) -> list[FoldSpec]:
     """The order the folds are made in (see the module docstring).
 
     All folds of one direction together (one turn-over at most); the direction whose largest
-    angle is smaller goes first; within a direction the folds on one die together (narrowest die
-    first, so the operator changes dies as seldom as possible), and on a die the smaller angles
-    first: a piece
-    turned over then rests on flanges bent only a little, and short, steep flanges (the
-    joint flaps) come last.
+    angle is smaller goes first (``first``: that direction instead); within a direction the folds
+    on one die together (narrowest die first, so the operator changes dies as seldom as possible),
+    and on a die the smaller angles first: a piece turned over then rests on flanges bent only a
+    little, and short, steep flanges (the joint flaps) come last.
     """
     groups: dict[str, list[FoldSpec]] = {}
     for f in folds:
         groups.setdefault(f.direction, []).append(f)
-    order = sorted(groups, key=lambda d: (max(f.target_angle_rad for f in groups[d]), d != "valley"))
+    order = sorted(groups, key=lambda d: (d != first, max(f.target_angle_rad for f in groups[d]), d != "valley"))
     return [f for d in order for f in sorted(groups[d], key=lambda f: (_die_key(f), f.target_angle_rad))]
 
 
@@ -347,7 +347,7 @@ def plan_piece(piece_id: str, metal: str, thickness: float, cut: Sequence[Pt],
                   for f in fold_specs]
     poly = Polygon(cut)  # simple with area > 0: flat_pattern checks every fold's result
     fold_specs_in_order = fold_specs
-    fold_specs = _clear_apexes(cut, fold_specs, fold_order(fold_specs), reliefs)
+    fold_specs = _fan_order(cut, fold_specs, reliefs)
     if stock_outline is not None:
         stock = Polygon(stock_outline)
         if not stock.buffer(CUT_TOLERANCE).contains(poly):
@@ -439,6 +439,19 @@ def _relieve(piece_id, thickness, cut, folds, specs, plan_all):
         new_cut, lines = cut_reliefs(cut, lines0, reliefs, piece_id)
         specs = plan_all(new_cut, lines)
     return new_cut, specs, reliefs
+
+
+def _fan_order(cut, specs: list[FoldSpec], reliefs) -> list[FoldSpec]:
+    """:func:`fold_order` with the fan folds' apex verdicts (:func:`_clear_apexes`); with a fan of
+    both directions the other direction first too, kept when it leaves more folds to the robot
+    (every fold made before the turn-over hangs onto the die beside the fan folds made after it:
+    which side of the turn-over the fan's folds fall on decides how many)."""
+    best = _clear_apexes(cut, specs, fold_order(specs), reliefs)
+    if reliefs and len({f.direction for f in specs}) == 2:
+        alt = _clear_apexes(cut, specs, fold_order(specs, first=best[-1].direction), reliefs)
+        if sum(f.robot_ok for f in alt) > sum(f.robot_ok for f in best):
+            best = alt
+    return best
 
 
 def _clear_apexes(cut, specs: list[FoldSpec], ordered: list[FoldSpec], reliefs) -> list[FoldSpec]:
