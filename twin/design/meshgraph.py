@@ -463,6 +463,8 @@ def fold_bends(g: MeshGraph) -> np.ndarray:
     line counts: the rest of the rotation between the two planes (the flank's twist where
     the depth changes along the span, its in-plane turn on a curved span) is no bend.
     """
+    from twin.stock.geometry import vector_areas
+
     if not g.fold_edges:
         return np.zeros(0)
     V = np.asarray(g.vertices_3d, dtype=float)
@@ -470,7 +472,7 @@ def fold_bends(g: MeshGraph) -> np.ndarray:
     cen = np.zeros((len(g.faces), 3))
     for fi, f in enumerate(g.faces):
         P = V[list(f)]
-        nrm[fi] = np.sum(np.cross(P, np.roll(P, -1, axis=0)), axis=0)
+        nrm[fi] = vector_areas(P)
         cen[fi] = P.mean(axis=0)
     nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
     i = np.array([fe.v0 for fe in g.fold_edges])
