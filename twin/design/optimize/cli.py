@@ -14,7 +14,9 @@ def _check_refine(args) -> None:
     from twin.errors import ConfigError
 
     if args.refine is not None and args.refine < 0:
-        raise ConfigError(f"--refine {args.refine}: expected a count of solutions (0: off, default 8)")
+        from twin.design.optimize.refine import DEFAULT_TOP
+
+        raise ConfigError(f"--refine {args.refine}: expected a count of solutions (0: off, default {DEFAULT_TOP})")
 
 
 def _kv(text: str | None, what: str) -> dict[str, float]:
@@ -274,14 +276,15 @@ def _cmd_evaluate(args) -> int:
 
 
 def _pref_args(p) -> None:
+    from twin.design.optimize.refine import DEFAULT_TOP
+
     p.add_argument("--weights", default=None, help="objective weights, e.g. deflection_mm=2,waste_m2=1")
     p.add_argument("--ref-point", action="append", default=None,
                    help="reference point (repeatable), e.g. deflection_mm=10,waste_m2=2,fab_time_h=5,deviation_mm=5")
     p.add_argument("--roi", default=None, help="region of interest, e.g. deflection_mm=0:12,waste_m2=0:3")
     p.add_argument("--workers", type=int, default=2, help="evaluation processes (default 2)")
     p.add_argument("--refine", type=int, default=None, metavar="N",
-                   help="evaluate the front's best N again on their settled form (default 8, "
-                        "twin.design.optimize.refine.DEFAULT_TOP; 0: off)")
+                   help=f"evaluate the front's best N again on their settled form (default {DEFAULT_TOP}; 0: off)")
     p.add_argument("--scheduler", default=None, help="Dask scheduler tcp://HOST:PORT (instead of processes)")
 
 
