@@ -246,15 +246,20 @@ def to_record(res: FormResult, scene: str = "", keys: list[str] | None = None,
     ``keys``/``piece_ids``: placement keys and stock ids per piece (default: the model's
     ``piece_id`` for both).
     """
-    from shapely.geometry import Polygon
-    from shapely.geometry.polygon import orient
+    import shapely
 
     from twin.design.formfind.residuals import cut_polygons, flap_corners
     from twin.records.formfind import FormFound, FormFoundPiece
 
     b, P = res.built, res.P
     m = b.model
-    cuts = cut_polygons(b, P)
+    # each piece's cut outline: its polygon (the largest part of a multi-polygon) without
+    # holes, counter-clockwise, as coordinate rows (all pieces in one call each)
+    cuts = [c if c.geom_type == "Polygon" else max(c.geoms, key=lambda g: g.area) for c in cut_polygons(b, P)]
+    ring, which = shapely.get_coordinates(shapely.orient_polygons(shapely.polygons(shapely.get_exterior_ring(cuts))),
+                                          return_index=True)
+    ends = np.cumsum(np.bincount(which, minlength=len(cuts))).tolist()
+    ring = ring.tolist()
     fp = np.asarray(m.face_piece)
     folds_by_piece: dict[int, list] = {}
     from twin.design.formfind.goals import signed_fold_angle
@@ -279,10 +284,6 @@ def to_record(res: FormResult, scene: str = "", keys: list[str] | None = None,
 
     pieces = []
     for pc, ps in enumerate(m.pieces):
-        cut = cuts[pc]
-        if cut.geom_type != "Polygon":
-            cut = max(cut.geoms, key=lambda g: g.area)
-        cut = orient(Polygon(cut.exterior), 1.0)
         fis = faces_of[pc].tolist()
         fl, kinds, angs = [], [], []
         for f, th in folds_by_piece.get(pc, []):
@@ -294,7 +295,7 @@ def to_record(res: FormResult, scene: str = "", keys: list[str] | None = None,
         pieces.append(FormFoundPiece(
             piece_id=(piece_ids[pc] if piece_ids else ps.piece_id),
             key=(keys[pc] if keys else ps.piece_id),
-            cut_outline=r2(np.asarray(cut.exterior.coords)[:-1].tolist()),
+            cut_outline=r2(ring[(ends[pc - 1] if pc else 0):ends[pc] - 1]),
             fold_lines=tuple(fl), fold_kinds=tuple(kinds), fold_angles=tuple(angs),
             faces_3d=tuple(tuple(R3[v] for v in m.faces[fi]) for fi in fis),
             faces_2d=tuple(tuple(R2[v] for v in b.face_pat[fi]) for fi in fis),
