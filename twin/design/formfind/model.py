@@ -342,12 +342,16 @@ def build(model: FormModel) -> Built:
     joints: list[Joint] = []
     area2_of: dict[int, float] = {}  # twice the signed pattern area per face
     fpl = fp.tolist()
-    for fa, i, j, fb in zip(ff[efirst[shared]].tolist(), fv[efirst[shared]].tolist(), fn[efirst[shared]].tolist(),
-                            ff[second[shared]].tolist()):
+    sa, si, sj, sb = ff[efirst[shared]], fv[efirst[shared]], fn[efirst[shared]], ff[second[shared]]
+    fold = fp[sa] == fp[sb]
+    corners = np.full((len(faces), int(flen.max(initial=0))), -1, dtype=np.int64)
+    corners[ff, corner] = fv
+    wings = iter(zip(_wings(X, faces, corners, sa[fold], si[fold], sj[fold]).tolist(),
+                     _wings(X, faces, corners, sb[fold], si[fold], sj[fold]).tolist()))
+    for fa, i, j, fb in zip(sa.tolist(), si.tolist(), sj.tolist(), sb.tolist()):
         e = _edge_key(i, j)
         if fpl[fa] == fpl[fb]:
-            wa = _wing(X, faces[fa], i, j)
-            wb = _wing(X, faces[fb], i, j)
+            wa, wb = next(wings)
             fo = Fold(i=i, j=j, a=wa, b=wb, fa=fa, fb=fb, piece=fpl[fa],
                       target=fold_targets.get(e), sign=0.0)
             if fo.target is not None:
@@ -469,6 +473,29 @@ def build(model: FormModel) -> Built:
                  piece_points=piece_points, point_vertex=np.asarray(pv, dtype=np.int64), boundary=boundary,
                  folds=folds, joints=joints, regions=regions, check_regions=check_regions,
                  region_polys=region_polys, check_polys=check_polys, flap_edges=flap_edges)
+
+
+def _wings(X: np.ndarray, faces: list, corners: np.ndarray, fa: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """:func:`_wing` of faces ``fa`` (m,) at hinges ``i-j`` (m,) each, vectorised; ``corners``
+    (F, k) the faces' vertices padded with -1.  Where the farthest two vertices are within
+    1e-9 of the face's size of each other (or a distance is not finite) :func:`_wing`
+    decides, so its rounding picks between near-equals, as before."""
+    V = corners[fa]  # (m, k)
+    e = X[j] - X[i]
+    e = e / np.maximum(np.linalg.norm(e, axis=1), 1e-300)[:, None]
+    r = X[V] - X[i][:, None]
+    h = r - np.sum(r * e[:, None], axis=2)[..., None] * e[:, None]
+    ok = (V >= 0) & (V != i[:, None]) & (V != j[:, None])
+    d = np.where(ok, np.linalg.norm(h, axis=2), -np.inf)
+    m = np.arange(len(V))
+    k = np.argmax(d, axis=1)
+    best = d[m, k]
+    d[m, k] = -np.inf
+    size = np.where(ok, np.linalg.norm(r, axis=2), 0.0).max(axis=1, initial=0.0)
+    out = V[m, k]
+    for t in np.flatnonzero(~(np.isfinite(best) & np.isfinite(size) & (best - d.max(axis=1) > 1e-9 * size))).tolist():
+        out[t] = _wing(X, faces[fa[t]], int(i[t]), int(j[t]))
+    return out
 
 
 def _wing(X: np.ndarray, face: tuple[int, ...], i: int, j: int) -> int:
