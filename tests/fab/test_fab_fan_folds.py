@@ -364,9 +364,17 @@ def test_design_engines_fan_with_a_diagonal_into_the_flaps_v():
     # the end stays in the V (within the other fold's shift, 0.4-0.7 mm here)
     assert cut.exterior.distance(Point(end.line[0])) < max(-f.flat_correction_m for f in pp.folds) / 2
     assert all(f.die.name == "U80" for f in pp.folds)
-    # the flap's bolt hole that the relief would take: refused, naming the relief
+    # the flap's M3 bolt hole (as the joint placed it) that U80's relief takes: on U80 alone refused,
+    # naming the relief; with the die set the fan's manual folds go on U20 (Ri 3.2 mm), a 22.5 mm relief
+    from twin.fab.tooling import die_named
+
+    hole = dict(drill=[(0.0239, 0.0424)], drill_diameters=[0.0034])
     with pytest.raises(FabricationError, match="relief hole at the fan apex"):
-        plan_piece("W5", "galvanized_steel", T, W5_CUT, W5_FOLDS, drill=[(0.0239, 0.0424)])
+        plan_piece("W5", "galvanized_steel", T, W5_CUT, W5_FOLDS, tooling=die_named("U80"), **hole)
+    pq = plan_piece("W5", "galvanized_steel", T, W5_CUT, W5_FOLDS, **hole)
+    assert all(f.die.name == "U20" and not f.robot_ok for f in pq.folds) and pq.reliefs[0][2] == pytest.approx(0.0225)
+    assert any("narrowest die" in n and "relief hole at the fan apex" in n for n in pq.notes)
+    assert Polygon(pq.cut).exterior.distance(Point(pq.drill[0])) > 1.5 * 0.0034 + CUT_TOLERANCE
 
 
 def test_mixed_fan_is_ordered_to_leave_the_robot_most_folds():

@@ -174,3 +174,20 @@ def test_mixed_thin_fan_rehearses_with_the_turn_over():
     assert r.verdict == "ok", r.reasons
     assert len(r.folds) == 3 and all(abs(f.error_deg) < 0.1 for f in r.folds), r.folds
     assert any("turned over" in n for n in r.notes) and any("fan apex" in m for m in r.manual)
+
+
+def test_design_engines_fan_rehearses():
+    """The arch's fan piece W5 (tests/fab: its diagonal into the flaps' V, the relief on U20 beside a
+    joint's M3 hole): pressed on the whole piece, both fan folds within 0.1 deg of their targets."""
+    from test_fab_fan_folds import W5_CUT, W5_FOLDS
+
+    from twin.fab.piece import plan_piece
+    from twin.fab.tooling import DIE_SET
+    from twin.records.fab import FabPlan
+    from twin.sim.rehearse import rehearse_plan
+
+    pp = plan_piece("W5", "galvanized_steel", T, W5_CUT, W5_FOLDS, drill=[(0.0239, 0.0424)], drill_diameters=[0.0034])
+    r = rehearse_plan(FabPlan(pieces=(pp,), tooling=DIE_SET[0], dies=DIE_SET), media=False).pieces[0]
+    assert not [x for x in r.reasons if x.startswith("fold")], r.reasons
+    assert len(r.folds) == 2 and all(abs(f.error_deg) < 0.1 for f in r.folds), r.folds
+    assert not [n for n in r.notes if "strip" in n or "did not seat" in n], r.notes

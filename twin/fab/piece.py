@@ -304,10 +304,49 @@ def plan_piece(piece_id: str, metal: str, thickness: float, cut: Sequence[Pt],
         tooling: one die for every fold; ``None`` chooses per fold from ``dies`` (default the
             cell's die set, :func:`twin.fab.folds.choose_die`).
 
+    A piece with a fan (:mod:`twin.fab.relief`) that fails with every fold on the die the rule
+    chooses is planned again with the fan's manual folds on the narrowest die of the set that fits
+    them (more force, a smaller relief and narrower bend zones: the widest die's relief can take a
+    joint's bolt holes), the first failure kept if that fails too.
+
     Raises:
         FabricationError: naming the piece: invalid cut, cut outside the stock outline, a fold
             the die cannot make (see :func:`twin.fab.folds.plan_fold`).
     """
+    args = dict(piece_id=piece_id, metal=metal, thickness=thickness, cut=cut, folds=folds, joint_edges=joint_edges,
+                drill=drill, assembly_index=assembly_index, marker_id=marker_id, marker_pose=marker_pose,
+                stock_outline=stock_outline, robot=robot, tooling=tooling, table=table, stagger=stagger,
+                joints=joints, dies=dies, drill_diameters=drill_diameters)
+    try:
+        return _plan_piece(**args)
+    except FabricationError as exc:
+        if tooling is not None or not _fan_folds(cut, folds, joints):
+            raise
+        try:
+            pp = _plan_piece(**args, narrow_fans=True)
+        except FabricationError:
+            raise exc from None
+        return dataclasses.replace(pp, notes=pp.notes + (
+            f"the fan's manual folds on the narrowest die that fits them: with the rule's dies {exc}",))
+
+
+def _fan_folds(cut, folds, joints) -> set[int]:
+    """Indices of the body folds that end at a fan apex of the input (:func:`twin.fab.relief.fan_apexes`)."""
+    body = [k for k in range(len(folds)) if not (joints and k in joints)]
+    return {body[i] for _, ks in fan_apexes(cut, [folds[k][0] for k in body]) for i in ks}
+
+
+def _plan_piece(piece_id: str, metal: str, thickness: float, cut: Sequence[Pt],
+                folds: Sequence[tuple[tuple[Pt, Pt], str, float]] = (),
+                joint_edges: Sequence[tuple[Pt, Pt]] = (), drill: Sequence[Pt] | None = None,
+                assembly_index: int = 0, marker_id: int | None = None,
+                marker_pose: tuple[float, float, float] | None = None,
+                stock_outline: Sequence[Pt] | None = None, robot: RobotSpec | None = None,
+                tooling: Tooling | None = None, table: SpringbackTable | None = None,
+                stagger: bool = False, joints: dict[int, str] | None = None,
+                dies: Sequence[Tooling] | None = None,
+                drill_diameters: Sequence[float] | None = None, narrow_fans: bool = False) -> PiecePlan:
+    """The body of :func:`plan_piece`; ``narrow_fans``: the fan's manual folds on the narrowest die."""
     from shapely.geometry import Point, Polygon
 
     mat = get_material(metal)
@@ -317,12 +356,27 @@ def plan_piece(piece_id: str, metal: str, thickness: float, cut: Sequence[Pt],
     if poly.exterior.is_ccw is False:
         cut = tuple(reversed(tuple(cut)))
         poly = Polygon(cut)
+    narrow = _fan_folds(cut, folds, joints) if narrow_fans else set()
+
     def plan_all(cut, lines) -> list[FoldSpec]:
         specs = []
         for k, (line, (_, direction, angle)) in enumerate(zip(lines, folds)):
-            spec = plan_fold(mat, thickness, angle, line, direction, robot, tooling, table, flange_lengths(cut, line),
-                             piece=piece_id, fold=k + 1, dies=None if tooling is not None else (dies or DIE_SET),
-                             cut=cut)
+            def on(ds):
+                return plan_fold(mat, thickness, angle, line, direction, robot, tooling, table,
+                                 flange_lengths(cut, line), piece=piece_id, fold=k + 1, dies=ds, cut=cut)
+
+            spec = on(None if tooling is not None else (dies or DIE_SET))
+            if k in narrow and spec.die is not None and not spec.robot_ok:
+                for d in sorted(dies or DIE_SET, key=lambda d: d.die_v):
+                    if d.die_v >= spec.die.die_v:
+                        break
+                    try:
+                        alt = on((d,))
+                    except FabricationError:
+                        continue
+                    if alt.die is not None:
+                        spec = alt
+                        break
             specs.append(dataclasses.replace(spec, joint=joints[k]) if joints and k in joints else spec)
         return specs
 
