@@ -9,6 +9,8 @@ Modules (import the one you need; none imports anything heavy at module level):
 * :mod:`twin.fab.strokes` — the presses of the punch blade along a fold, the force of each
 * :mod:`twin.fab.folds` — one fold planned, its die chosen (:func:`~twin.fab.folds.plan_fold`, ``choose_die``)
 * :mod:`twin.fab.piece` — per-piece plan: drill rows, bolt sizes, marks, grip, folds, flat-pattern correction
+  (:mod:`twin.fab.flat`); :mod:`twin.fab.relief` — fans of folds meeting on the outline: the relief hole,
+  the die's clearance beside them
 * :mod:`twin.fab.plan` — plan of a form-found solution: joints, flap folds, hole pairing in 3D
 * :mod:`twin.fab.motion` — motion plan of a piece; :mod:`twin.fab.poses` — pose math, the arm's reach,
   marking placements; :mod:`twin.fab.krl` — KRL from a motion plan
@@ -16,5 +18,5 @@ Modules (import the one you need; none imports anything heavy at module level):
 * :mod:`twin.fab.cli` — ``twin fab bend|plan|springback``; :mod:`twin.fab.demo` — the demo stage
 """
 
-__all__ = ["tooling", "bending", "springback", "force", "robot", "strokes", "folds", "piece", "plan", "motion",
-           "poses", "krl", "dxf", "cutlist", "package", "cli", "demo"]
+__all__ = ["tooling", "bending", "springback", "force", "robot", "strokes", "folds", "piece", "flat", "relief", "plan",
+           "motion", "poses", "krl", "dxf", "cutlist", "package", "cli", "demo"]

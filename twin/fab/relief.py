@@ -25,7 +25,20 @@ What does not work is the sheet at P itself:
   die is one 500 mm block, so such a fold cannot be laid on it flat: :func:`twin.fab.piece.plan_piece`
   marks it manual (the operator presses it with a die section that stops that far short of
   the apex).  Earlier folds of the *same* direction lift their panels toward the punch, beside
-  the blade only within about the relief's radius: no conflict.
+  the blade only within about the relief's radius: no conflict.  With a fan of both directions
+  no order avoids it (each fold made after the turn-over has a neighbour made before); the plan
+  takes the direction order that leaves the robot more folds (:func:`twin.fab.piece.fold_order`).
+
+Both grow with the die: the relief with Ri (0.16 V) and the blocked length with V/2 + the jaw.
+A fan's folds the robot cannot push anyway go on the widest die by the die rule; where that
+fails the piece (the relief takes a joint's bolt holes, a hole lies in a wide bend zone), plan_piece
+puts them on the narrowest die that fits (U20's relief is a quarter of U80's).
+
+Measured (1 mm steel, 0.4 x 1.0 m, transverse 10 deg mountain at y = 0.6, diagonals 15 deg valley
+and 20 deg mountain from its end): every fold manual on U80 (force; the 566 mm diagonal is longer
+than the die), relief 29 mm, the mountain folds blocked 69 and 208 mm from the apex (sag 12.8 and
+17.2 mm); the twin folds the fan within 0.2 deg, and with every panel touching the die the sagging
+panel props the sheet (the 10 deg fold loaded 15.5 deg, tests/sim/test_sim_fan_folds.py).
 """
 
 from __future__ import annotations
