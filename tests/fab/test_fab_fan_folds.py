@@ -401,3 +401,12 @@ def test_mixed_fan_is_ordered_to_leave_the_robot_most_folds():
     assert fold_order(specs)[0].direction == "valley"
     assert sum(f.robot_ok for f in _clear_apexes(pp.cut, specs, fold_order(specs), [(pp.reliefs[0][:2],
                                                                                       pp.reliefs[0][2])])) == 1
+
+
+def test_plan_with_a_relief_round_trips_through_json(case):
+    import json
+
+    from twin.records.fab import PiecePlan
+
+    _, pp = case
+    assert PiecePlan.from_dict(json.loads(json.dumps(pp.to_dict()))) == pp and pp.reliefs
