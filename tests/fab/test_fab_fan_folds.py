@@ -226,20 +226,23 @@ def test_bent_pattern_lands_on_the_design_faces(case):
 
 def test_panels_bent_before_would_hang_onto_the_die_near_the_apex(case):
     """The mountain folds come after the turn-over, beside the valley fold bent before: its far
-    side hangs below the shoulders over U80's top near the apex (hw = 40 + 30 mm: ~70 mm along the
-    45 deg transverse fold, 3 x 70 mm along the 18 deg-off diagonal); the valley fold is made flat."""
+    side hangs below the shoulders near the apex and rests on U80's shoulder crest, V/2 = 40 mm
+    off the axis, to V/2 cot(alpha) from the apex (40 mm along the transverse fold at 45 deg,
+    120 mm along the diagonal 18.4 deg off; on the jaws, 8 mm lower, over less); the valley
+    fold is made flat."""
     _, pp = case
     by = _by_angle(pp)
     assert "fan apex" not in by[15].manual_reason
-    for ang, along in ((10, 70.0 / math.tan(math.radians(45.0))), (20, 70.0 / math.tan(math.radians(63.435 - 45.0)))):
+    for ang, along in ((10, 40.0 / math.tan(math.radians(45.0))), (20, 40.0 / math.tan(math.radians(63.435 - 45.0)))):
         f = by[ang]
         assert not f.robot_ok and "fan apex" in f.manual_reason and "15 deg valley fold" in f.manual_reason
         mm = float(f.manual_reason.split("over the fold's first ")[1].split(" mm")[0])
         assert mm == pytest.approx(along, rel=0.03)
         hit = apex_clearance(pp.cut, pp.reliefs[0][:2], list(pp.folds), list(pp.folds).index(f),
-                             [list(pp.folds).index(by[15])], f.die.die_v)
+                             [list(pp.folds).index(by[15])], f.die)
         assert hit is not None and hit[1] > 0.01
-    assert f.die.die_v / 2 + JAW_WIDTH == pytest.approx(0.07)
+        # the sag is the deepest where the panel meets the die's top: the jaw's outer edge at most
+        assert hit[1] <= (f.die.die_v / 2 + JAW_WIDTH) * math.sin(by[15].target_angle_rad) + 1e-9
 
 
 def test_same_direction_fan_hangs_nothing_onto_the_die():
@@ -380,8 +383,8 @@ def test_design_engines_fan_with_a_diagonal_into_the_flaps_v():
 def test_mixed_fan_is_ordered_to_leave_the_robot_most_folds():
     """The thin fan with the brief's directions (transverse and outer diagonal mountain, the middle
     one valley): valley first (the rule: its largest angle is smaller) hangs the valley fold's far
-    side onto the die beside both mountain folds (47 and 112 mm from the apex on U20); mountains
-    first leaves only the valley fold beside sagging panels: two robot folds instead of one."""
+    side onto the die beside both mountain folds (35 and 89 mm from the apex on U20); mountains
+    first leaves only the valley fold beside sagging panels (95 mm): two robot folds instead of one."""
     w, l, y1 = 0.3, 0.6, 0.35
     cut = ((0.0, 0.0), (w, 0.0), (w, l), (0.0, l))
     folds = [(((0.0, y1), (w, y1)), "mountain", math.radians(10)), (((0.0, y1), (w, l)), "valley", math.radians(15)),

@@ -522,7 +522,7 @@ def _clear_apexes(cut, specs: list[FoldSpec], ordered: list[FoldSpec], reliefs) 
             if f.die is None:
                 continue
             done = [j for j in fan if pos[id(specs[j])] < pos[id(f)]]
-            hit = apex_clearance(cut, apex, specs, k, done, f.die.die_v)
+            hit = apex_clearance(cut, apex, specs, k, done, f.die)
             if hit is None:
                 continue
             t_len, sag, j = hit

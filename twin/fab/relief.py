@@ -20,8 +20,9 @@ What does not work is the sheet at P itself:
   on the die's shoulders; a panel across another fan fold made earlier in the *other* direction
   (before the turn-over) hangs below the shoulder plane (:func:`apex_clearance`).  Near P such a
   panel lies over the die's top (the shoulders and the jaws, ``V/2 + JAW_WIDTH`` each side of
-  the axis) for ``(V/2 + jaw) cot(alpha)`` along the fold (``alpha`` the angle between the
-  lines), sagging by up to its distance from its fold line times ``sin(theta)``.  The cell's
+  the axis) for up to ``(V/2 + jaw) cot(alpha)`` along the fold (``alpha`` the angle between the
+  lines), sagging by its distance from its fold line times ``sin(theta)``: it rests on a shoulder's
+  crest (``V/2 cot(alpha)`` from the apex) or on a jaw where it sags more than the jaw lies low.  The cell's
   die is one 500 mm block, so such a fold cannot be laid on it flat: :func:`twin.fab.piece.plan_piece`
   marks it manual (the operator presses it with a die section that stops that far short of
   the apex).  Earlier folds of the *same* direction lift their panels toward the punch, beside
@@ -36,8 +37,8 @@ puts them on the narrowest die that fits (U20's relief is a quarter of U80's).
 
 Measured (1 mm steel, 0.4 x 1.0 m, transverse 10 deg mountain at y = 0.6, diagonals 15 deg valley
 and 20 deg mountain from its end): every fold manual on U80 (force; the 566 mm diagonal is longer
-than the die), relief 29 mm, the mountain folds blocked 69 and 208 mm from the apex (sag 12.8 and
-17.2 mm); the twin folds the fan within 0.2 deg, and with every panel touching the die the sagging
+than the die), relief 29 mm, the mountain folds blocked 39 and 118 mm from the apex (sag up to
+12.8 and 17.2 mm); the twin folds the fan within 0.2 deg, and with every panel touching the die the sagging
 panel props the sheet (the 10 deg fold loaded 15.5 deg, tests/sim/test_sim_fan_folds.py).
 """
 
@@ -176,20 +177,27 @@ def cut_reliefs(cut: Sequence[Pt], lines: Sequence[tuple[Pt, Pt]], reliefs: Sequ
 
 
 def apex_clearance(cut: Sequence[Pt], apex: Pt, folds: Sequence, k: int, done: Sequence[int],
-                   die_v: float) -> tuple[float, float, int] | None:
+                   die) -> tuple[float, float, int] | None:
     """Does a panel bent before hang onto the die when fan fold ``k`` (index into ``folds``,
     :class:`~twin.records.fab.FoldSpec`) is laid on it (module docstring)?
 
-    ``done``: the fan folds at ``apex`` already made; ``die_v``: the die's opening (m).
-    Returns ``(length from the apex along fold k over which it does, deepest sag m, the
-    earlier fold j whose panel sags)`` or ``None`` when nothing sags onto the die's top.  First
-    order: each earlier fold's far side (from fold k) is turned by its own angle alone.
+    ``done``: the fan folds at ``apex`` already made; ``die``: the fold's
+    :class:`~twin.records.fab.Tooling`.  The die's top as the sheet meets it: the shoulders'
+    crests ``V/2`` off the axis (the sheet's plane), the jaws beyond them ``Rd`` lower, out to
+    ``V/2 + JAW_WIDTH``.  Returns ``(length from the apex along fold k over which a panel touches
+    them, its deepest sag below the shoulders there m, the earlier fold j whose panel it is)`` or
+    ``None``.  First order: each earlier fold's far side (from fold k) turned by its own angle alone.
     """
-    from shapely.geometry import Polygon
+    from shapely.geometry import LineString, Polygon
 
     fk = folds[k]
     u, L = _ray(apex, fk.line)
-    hw = die_v / 2.0 + JAW_WIDTH
+    hv, rd = die.die_v / 2.0, die.die_shoulder_radius
+    n = (-u[1], u[0])
+    crests = [LineString([(apex[0] + sg * hv * n[0], apex[1] + sg * hv * n[1]),
+                          (apex[0] + u[0] * L + sg * hv * n[0], apex[1] + u[1] * L + sg * hv * n[1])])
+              for sg in (1.0, -1.0)]
+    jaws = _zone(apex, u, L, hv + JAW_WIDTH).difference(_zone(apex, u, L, hv + rd))
     sheet = Polygon(cut).buffer(0)
     worst = None
     for j in done:
@@ -200,22 +208,22 @@ def apex_clearance(cut: Sequence[Pt], apex: Pt, folds: Sequence, k: int, done: S
         nv = (-v[1], v[0])
         side = 1.0 if (u[0] * nv[0] + u[1] * nv[1]) < 0 else -1.0  # the far side of j from k
         big = 10.0 * (L + Lj)
-        # the far side, where the panel sags more than _SAG_TOL (that far from j's line)
-        o = (apex[0] + side * nv[0] * _SAG_TOL / math.sin(fj.target_angle_rad),
-             apex[1] + side * nv[1] * _SAG_TOL / math.sin(fj.target_angle_rad))
-        half = Polygon([(o[0] - v[0] * big, o[1] - v[1] * big), (o[0] + v[0] * big, o[1] + v[1] * big),
-                        (o[0] + v[0] * big + side * nv[0] * big, o[1] + v[1] * big + side * nv[1] * big),
-                        (o[0] - v[0] * big + side * nv[0] * big, o[1] - v[1] * big + side * nv[1] * big)])
-        top = _zone(apex, u, L, hw).difference(_zone(apex, u, L, die_v / 2.0))  # shoulders' tops and jaws
-        over = sheet.intersection(half).intersection(top)
-        sag_max, t_max = 0.0, 0.0
-        for g in getattr(over, "geoms", [over]):
-            if g.geom_type != "Polygon" or g.is_empty:
-                continue
-            for q in g.exterior.coords:
-                sag = side * ((q[0] - apex[0]) * nv[0] + (q[1] - apex[1]) * nv[1]) * math.sin(fj.target_angle_rad)
-                sag_max = max(sag_max, sag)
-                t_max = max(t_max, (q[0] - apex[0]) * u[0] + (q[1] - apex[1]) * u[1])
-        if sag_max > 0 and (worst is None or t_max > worst[0]):
-            worst = (t_max, sag_max, j)
+        sin_j = math.sin(fj.target_angle_rad)
+
+        def sagging(depth):  # the far side where the panel sags more than ``depth`` below the sheet's plane
+            o = (apex[0] + side * nv[0] * depth / sin_j, apex[1] + side * nv[1] * depth / sin_j)
+            return Polygon([(o[0] - v[0] * big, o[1] - v[1] * big), (o[0] + v[0] * big, o[1] + v[1] * big),
+                            (o[0] + v[0] * big + side * nv[0] * big, o[1] + v[1] * big + side * nv[1] * big),
+                            (o[0] - v[0] * big + side * nv[0] * big, o[1] - v[1] * big + side * nv[1] * big)])
+
+        hits = [sheet.intersection(sagging(_SAG_TOL)).intersection(c) for c in crests]
+        hits.append(sheet.intersection(sagging(rd + _SAG_TOL)).intersection(jaws))
+        pts = [q for h in hits for g in getattr(h, "geoms", [h]) if not g.is_empty
+               for q in (g.exterior.coords if g.geom_type == "Polygon" else g.coords)]
+        if not pts:
+            continue
+        t_max = max((q[0] - apex[0]) * u[0] + (q[1] - apex[1]) * u[1] for q in pts)
+        sag = max(side * ((q[0] - apex[0]) * nv[0] + (q[1] - apex[1]) * nv[1]) * sin_j for q in pts)
+        if worst is None or t_max > worst[0]:
+            worst = (t_max, sag, j)
     return worst
