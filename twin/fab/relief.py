@@ -20,26 +20,26 @@ What does not work is the sheet at P itself:
   on the die's shoulders; a panel across another fan fold made earlier in the *other* direction
   (before the turn-over) hangs below the shoulder plane (:func:`apex_clearance`).  Near P such a
   panel lies over the die's top (the shoulders and the jaws, ``V/2 + JAW_WIDTH`` each side of
-  the axis) for up to ``(V/2 + jaw) cot(alpha)`` along the fold (``alpha`` the angle between the
-  lines), sagging by its distance from its fold line times ``sin(theta)``: it rests on a shoulder's
-  crest (``V/2 cot(alpha)`` from the apex) or on a jaw where it sags more than the jaw lies low.  The cell's
-  die is one 500 mm block, so such a fold cannot be laid on it flat: :func:`twin.fab.piece.plan_piece`
+  the axis), sagging by its distance from its fold line times ``sin(theta)``: it rests on a
+  shoulder's crest up to ``V/2 cot(alpha)`` from the apex (``alpha`` the angle between the
+  lines), and on a jaw where it sags more than the jaw lies low (``Rd``).  The cell's die is one
+  500 mm block, so such a fold cannot be laid on it flat: :func:`twin.fab.piece.plan_piece`
   marks it manual (the operator presses it with a die section that stops that far short of
   the apex).  Earlier folds of the *same* direction lift their panels toward the punch, beside
   the blade only within about the relief's radius: no conflict.  With a fan of both directions
   no order avoids it (each fold made after the turn-over has a neighbour made before); the plan
   takes the direction order that leaves the robot more folds (:func:`twin.fab.piece.fold_order`).
 
-Both grow with the die: the relief with Ri (0.16 V) and the blocked length with V/2 + the jaw.
-A fan's folds the robot cannot push anyway go on the widest die by the die rule; where that
-fails the piece (the relief takes a joint's bolt holes, a hole lies in a wide bend zone), plan_piece
-puts them on the narrowest die that fits (U20's relief is a quarter of U80's).
+Both grow with the die: the relief with Ri (0.16 V), the blocked length with V/2.  A fan's folds
+the robot cannot push anyway go on the widest die by the die rule; where that fails the piece
+(the relief takes a joint's bolt holes, a hole lies in a wide bend zone), plan_piece puts them on
+the narrowest die that fits (U20's relief is about a quarter of U80's).
 
 Measured (1 mm steel, 0.4 x 1.0 m, transverse 10 deg mountain at y = 0.6, diagonals 15 deg valley
 and 20 deg mountain from its end): every fold manual on U80 (force; the 566 mm diagonal is longer
 than the die), relief 29 mm, the mountain folds blocked 39 and 118 mm from the apex (sag up to
-12.8 and 17.2 mm); the twin folds the fan within 0.2 deg, and with every panel touching the die the sagging
-panel props the sheet (the 10 deg fold loaded 15.5 deg, tests/sim/test_sim_fan_folds.py).
+12.8 and 17.2 mm); the twin folds the fan within 0.2 deg, and with every panel touching the die
+the sagging panel props the sheet (the 10 deg fold loaded 15.5 deg, tests/sim/test_sim_fan_folds.py).
 """
 
 from __future__ import annotations
@@ -49,7 +49,8 @@ from typing import Sequence
 
 from twin.errors import FabricationError
 
-__all__ = ["RELIEF_STEP", "JAW_WIDTH", "notch_radius", "fan_apexes", "relief_diameter", "cut_reliefs", "apex_clearance"]
+__all__ = ["RELIEF_STEP", "JAW_WIDTH", "notch_radius", "fan_apexes", "relief_diameter", "cut_reliefs",
+           "apex_clearance"]
 
 Pt = tuple[float, float]
 
