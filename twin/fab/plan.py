@@ -47,6 +47,7 @@ from twin.fab.piece import BOLT_SERIES, HOLE_DIAMETER, MAX_PITCH, bolt_for_lap, 
 from twin.fab.springback import SpringbackTable, default_table
 from twin.fab.tooling import DIE_SET
 from twin.records.fab import FabPlan, RobotSpec, Tooling
+from twin.stock.geometry import vector_areas
 
 if TYPE_CHECKING:  # the design stage's record; imported where it is used
     from twin.records.formfind import FormFound, FormFoundPiece
@@ -181,8 +182,7 @@ class FlapFold:
 
 def _normal(poly3) -> np.ndarray:
     """Unit normal of a 3D polygon (Newell), pointing to the side it runs counter-clockwise from."""
-    p = np.asarray(poly3, float)
-    n = np.cross(p, np.roll(p, -1, axis=0)).sum(axis=0)
+    n = vector_areas(np.asarray(poly3, float))
     return n / (np.linalg.norm(n) or 1.0)
 
 
