@@ -316,7 +316,8 @@ def build(model: FormModel) -> Built:
     rows = (n3 + pt).tolist()
     face_pat = [tuple(rows[s:s + k]) for s, k in zip(fstart.tolist(), flen.tolist())]
     by_piece = np.argsort(pat_piece, kind="stable")
-    piece_points = [(n3 + ks).tolist() for ks in np.split(by_piece, np.cumsum(np.bincount(pat_piece, minlength=npc))[:-1])]
+    ends = np.cumsum(np.bincount(pat_piece, minlength=npc))[:-1]
+    piece_points = [(n3 + ks).tolist() for ks in np.split(by_piece, ends)]
     for pc, pts in enumerate(piece_points):
         if not pts:
             raise FormFindingError(f"piece {model.pieces[pc].piece_id}: has no faces in the mesh")

@@ -218,8 +218,8 @@ def _cut_polygons(built: Built, P: np.ndarray, pieces) -> list:
     ring = [k for k, c in enumerate(cyc) if len(c) >= 3]
     body = [None] * len(pieces)
     if ring:  # every boundary cycle's polygon in one call
-        polys = shapely.polygons(shapely.linearrings(
-            P[np.concatenate([cyc[k] for k in ring]), :2], indices=np.repeat(np.arange(len(ring)), [len(cyc[k]) for k in ring])))
+        which = np.repeat(np.arange(len(ring)), [len(cyc[k]) for k in ring])
+        polys = shapely.polygons(shapely.linearrings(P[np.concatenate([cyc[k] for k in ring]), :2], indices=which))
         for k, poly, ok in zip(ring, polys, shapely.is_valid(polys)):
             body[k] = poly if ok else None
     fp = np.asarray(built.model.face_piece)
