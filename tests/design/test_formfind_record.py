@@ -91,3 +91,29 @@ def test_cut_stays_inside_random_convex_outlines(pts, scale, angle, ratio):
     assert hull.buffer(1e-6).contains(cut)
     assert r.residuals["boundary_violations"] == 0
     assert r.residuals["max_isometry_mm"] < 0.5  # 3D follows the pattern, no stretching
+
+
+def test_fold_kinds_are_the_bends_the_form_reached():
+    """vault3's mesh graph makes every fold a mountain (its span sags away from the normal
+    side); the settled form bends a few small ones the other way (the flanks' twist where
+    the depth changes).  The record gives each fold the kind it is bent to, which is what
+    fabrication must make: as many valleys as the residuals count violations, each of them
+    bent the valley way in the form's own geometry."""
+    from pathlib import Path
+
+    from twin.design.cli import DesignInputs
+    from twin.design.formfind.bridge import form_find_graph
+    from twin.design.formfind.goals import signed_fold_angle
+    from twin.records.design import GroupingParams
+
+    inp = DesignInputs(Path(__file__).resolve().parents[2] / "scenes" / "vault3.toml", seed=0)
+    _, g = inp.layout(GroupingParams(seed=0))
+    assert {fe.kind for fe in g.fold_edges} == {"mountain"}
+    ff, res = form_find_graph(g, inp.scene, mode="settled")
+    kinds = [k for p in ff.pieces for k in p.fold_kinds]
+    assert ff.residuals["mountain_valley_violations"] > 0
+    assert kinds.count("valley") == ff.residuals["mountain_valley_violations"]
+    b, P = res.built, res.P
+    idx = np.array([[f.i, f.j, f.a, f.b] for f in b.folds])
+    th = signed_fold_angle(P[idx[:, 0]], P[idx[:, 1]], P[idx[:, 2]], P[idx[:, 3]])
+    assert int(np.sum(th < 0)) == kinds.count("valley")

@@ -40,7 +40,9 @@ class FormFoundPiece(Record):
             its joint-overlap flaps, CCW, piece frame (m), (k, 2); inside the stock outline.
         fold_lines: fold lines, piece frame (m), each ``((x0, y0), (x1, y1))``.
         fold_kinds: ``"mountain"`` or ``"valley"`` per fold line (seen from the side the
-            target surface's normal points to).
+            target surface's normal points to), as form-found: a fold bent against the kind
+            the mesh graph assigned it is given as it is bent (the residuals'
+            ``mountain_valley_violations`` count those); a flat one keeps its assignment.
         fold_angles: bend angle reached per fold line (rad, 0 flat, > 0), unsigned.
         faces_3d: the piece's faces in 3D (m), each a polygon ``((x, y, z), ...)``.
         faces_2d: the same faces flat, piece frame (m), vertex for vertex.

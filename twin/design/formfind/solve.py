@@ -289,7 +289,9 @@ def to_record(res: FormResult, scene: str = "", keys: list[str] | None = None,
         for f, th in folds_by_piece.get(pc, []):
             a, c = key_pt[(pc, f.i)], key_pt[(pc, f.j)]
             fl.append((R2[a], R2[c]))
-            sign = f.sign if f.sign != 0 else np.sign(th)
+            # the kind the fold is bent to (what fabrication must make), the assigned one
+            # where it is flat; a fold bent against its assignment is a m/v violation
+            sign = np.sign(th) if abs(th) > 1e-9 else (f.sign or 1.0)
             kinds.append("mountain" if sign > 0 else "valley")
             angs.append(round(abs(th), 9))
         pieces.append(FormFoundPiece(
