@@ -279,6 +279,12 @@ def _check_bend_zones(piece_id: str, thickness: float, cut: Sequence[Pt], folds:
                 f"or lie beyond the fold's ends")
 
 
+def _fan_folds(cut, folds, joints) -> set[int]:
+    """Indices of the body folds that end at a fan apex of the input (:func:`twin.fab.relief.fan_apexes`)."""
+    body = [k for k in range(len(folds)) if not (joints and k in joints)]
+    return {body[i] for _, ks in fan_apexes(cut, [folds[k][0] for k in body]) for i in ks}
+
+
 def plan_piece(piece_id: str, metal: str, thickness: float, cut: Sequence[Pt],
                folds: Sequence[tuple[tuple[Pt, Pt], str, float]] = (),
                joint_edges: Sequence[tuple[Pt, Pt]] = (), drill: Sequence[Pt] | None = None,
@@ -288,7 +294,7 @@ def plan_piece(piece_id: str, metal: str, thickness: float, cut: Sequence[Pt],
                tooling: Tooling | None = None, table: SpringbackTable | None = None,
                stagger: bool = False, joints: dict[int, str] | None = None,
                dies: Sequence[Tooling] | None = None,
-               drill_diameters: Sequence[float] | None = None) -> PiecePlan:
+               drill_diameters: Sequence[float] | None = None, narrow_fans: bool | None = None) -> PiecePlan:
     """The :class:`PiecePlan` of one piece.
 
     Args:
@@ -303,50 +309,29 @@ def plan_piece(piece_id: str, metal: str, thickness: float, cut: Sequence[Pt],
         joints: ``{fold index: neighbour id}`` for folds that bend an overlap flap onto a neighbour.
         tooling: one die for every fold; ``None`` chooses per fold from ``dies`` (default the
             cell's die set, :func:`twin.fab.folds.choose_die`).
-
-    A piece with a fan (:mod:`twin.fab.relief`) that fails with every fold on the die the rule
-    chooses is planned again with the fan's manual folds on the narrowest die of the set that fits
-    them (more force, a smaller relief and narrower bend zones: the widest die's relief can take a
-    joint's bolt holes), the first failure kept if that fails too.
+        narrow_fans: put a fan's (:mod:`twin.fab.relief`) manual folds on the narrowest die of
+            the set that fits them; ``None`` (default): only when the piece fails with every
+            fold on the die the rule chooses (more force, a smaller relief and narrower bend
+            zones: the widest die's relief can take a joint's bolt holes), the first failure
+            kept if that fails too.
 
     Raises:
         FabricationError: naming the piece: invalid cut, cut outside the stock outline, a fold
             the die cannot make (see :func:`twin.fab.folds.plan_fold`).
     """
-    args = dict(piece_id=piece_id, metal=metal, thickness=thickness, cut=cut, folds=folds, joint_edges=joint_edges,
-                drill=drill, assembly_index=assembly_index, marker_id=marker_id, marker_pose=marker_pose,
-                stock_outline=stock_outline, robot=robot, tooling=tooling, table=table, stagger=stagger,
-                joints=joints, dies=dies, drill_diameters=drill_diameters)
-    try:
-        return _plan_piece(**args)
-    except FabricationError as exc:
-        if tooling is not None or not _fan_folds(cut, folds, joints):
-            raise
+    if narrow_fans is None:
+        args = {k: v for k, v in locals().items() if k != "narrow_fans"}
         try:
-            pp = _plan_piece(**args, narrow_fans=True)
-        except FabricationError:
-            raise exc from None
-        return dataclasses.replace(pp, notes=pp.notes + (
-            f"the fan's manual folds on the narrowest die that fits them: with the rule's dies {exc}",))
-
-
-def _fan_folds(cut, folds, joints) -> set[int]:
-    """Indices of the body folds that end at a fan apex of the input (:func:`twin.fab.relief.fan_apexes`)."""
-    body = [k for k in range(len(folds)) if not (joints and k in joints)]
-    return {body[i] for _, ks in fan_apexes(cut, [folds[k][0] for k in body]) for i in ks}
-
-
-def _plan_piece(piece_id: str, metal: str, thickness: float, cut: Sequence[Pt],
-                folds: Sequence[tuple[tuple[Pt, Pt], str, float]] = (),
-                joint_edges: Sequence[tuple[Pt, Pt]] = (), drill: Sequence[Pt] | None = None,
-                assembly_index: int = 0, marker_id: int | None = None,
-                marker_pose: tuple[float, float, float] | None = None,
-                stock_outline: Sequence[Pt] | None = None, robot: RobotSpec | None = None,
-                tooling: Tooling | None = None, table: SpringbackTable | None = None,
-                stagger: bool = False, joints: dict[int, str] | None = None,
-                dies: Sequence[Tooling] | None = None,
-                drill_diameters: Sequence[float] | None = None, narrow_fans: bool = False) -> PiecePlan:
-    """The body of :func:`plan_piece`; ``narrow_fans``: the fan's manual folds on the narrowest die."""
+            return plan_piece(**args, narrow_fans=False)
+        except FabricationError as exc:
+            if tooling is not None or not _fan_folds(cut, folds, joints):
+                raise
+            try:
+                pp = plan_piece(**args, narrow_fans=True)
+            except FabricationError:
+                raise exc from None
+            return dataclasses.replace(pp, notes=pp.notes + (
+                f"the fan's manual folds on the narrowest die that fits them: with the rule's dies {exc}",))
     from shapely.geometry import Point, Polygon
 
     mat = get_material(metal)
