@@ -78,6 +78,7 @@ def test_a_branch_split_fills_what_neither_lanes_nor_whole_length_branching_can(
         if split_part(sp) < 0 and p.slot > 0:
             assert station - mesh_end >= ramp - 1e-9
     assert all(sp.transition_length == 0.0 for sp in narrow)
+    assert type(L).from_dict(L.to_dict()).specs == L.specs  # layout.json keeps it
     assert group(sc, pieces, None, NO_LANES).strips == L.strips  # deterministic
 
 
