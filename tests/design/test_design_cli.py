@@ -107,3 +107,29 @@ def test_demo_stage_hands_layouts_to_later_stages(tmp_path):
         assert (st["dir"] / "layout.json").exists() and st["layout"].placed()
         assert len(st["graph"].pieces) == len(st["layout"].placed())
         assert ctx.results["design"][name]["placed"] == len(st["layout"].placed())
+
+
+def test_the_3d_picture_of_mixed_face_sizes_has_its_own_limits(monkeypatch):
+    """matplotlib pads ragged faces (quads with pentagons) with ``np.empty`` and its autoscale
+    read the padding: with whatever memory held, now and then the limits overflowed to
+    infinity (a flaky CI failure). ``np.empty`` may return anything; here float arrays come
+    full of the largest float, and the picture's limits are still its own (the old code
+    raised here)."""
+    import numpy as np
+
+    from twin.design.cli import mesh3d_figure
+
+    empty = np.empty
+
+    def dirty(*a, **k):
+        x = empty(*a, **k)
+        if x.dtype.kind == "f":
+            x.fill(np.finfo(x.dtype).max)
+        return x
+
+    monkeypatch.setattr(np, "empty", dirty)
+    V = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0.2], [0, 1, 0], [2, 0, 0], [2, 1, 0.1], [1.5, 1.5, 0.3]], float)
+    fig = mesh3d_figure(V, [(0, 1, 2, 3), (1, 4, 5, 6, 2)] * 20, ["#888888"] * 40)
+    ax = fig.axes[0]
+    for lim, c in zip((ax.get_xlim(), ax.get_ylim(), ax.get_zlim()), (1.0, 0.75, 0.15)):
+        assert np.all(np.isfinite(lim)) and abs(0.5 * sum(lim) - c) < 1e-9

@@ -214,8 +214,11 @@ def mesh3d_figure(vertices, faces, facecolors, title: str = "", colorbar=None, f
     V = np.asarray(vertices, dtype=float)
     fig = plt.figure(figsize=figsize, dpi=100)
     ax = fig.add_subplot(111, projection="3d")
+    # autolim=False: the limits are set below; matplotlib 3.11 pads ragged faces (quads and
+    # pentagons) with np.empty and autoscales over the padding too, so the axis limits were
+    # now and then garbage (inf: "Axis limits cannot be NaN or Inf", a flaky CI failure)
     ax.add_collection3d(Poly3DCollection([V[list(f)] for f in faces], facecolors=list(facecolors),
-                                         edgecolors="k", linewidths=linewidth, alpha=0.95))
+                                         edgecolors="k", linewidths=linewidth, alpha=0.95), autolim=False)
     lo, hi = V.min(0), V.max(0)
     c, r = 0.5 * (lo + hi), 0.5 * float(np.max(hi - lo))
     ax.set_xlim(c[0] - r, c[0] + r)
