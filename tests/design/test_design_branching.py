@@ -64,11 +64,12 @@ def test_a_branch_split_fills_what_neither_lanes_nor_whole_length_branching_can(
     ridges = {round(sp.seam_b[1], 9) for sp in wide if sp.seam_kinds[1] == "ridge"}
     kind = {round(sp.seam_b[1], 9): sp.seam_kinds[1] for sp in narrow}
     assert {kind[b] for b in ridges} == {"valley" if (max(k1, k2) // min(k1, k2)) % 2 == 0 else "ridge"}
-    # the pieces meeting the transition on the wide part: a long face, no fold line in it
+    # the pieces meeting the transition on the wide part (and on any part before the
+    # station): a long face, no fold line in it
     h = float(np.interp(a_s, analyse(sc, NO_LANES).a, analyse(sc, NO_LANES).depth))
     ramp = transition_length(h, min(k1, k2), max(k1, k2))
     assert ramp > 0.1
-    for sp in wide:
+    for sp in wide + before:
         assert sp.transition_length == pytest.approx(ramp)
         row = L.strips[sp.index]
         p = row[-1] if split_part(sp) < 0 else row[0]
@@ -77,7 +78,7 @@ def test_a_branch_split_fills_what_neither_lanes_nor_whole_length_branching_can(
         mesh_end = p.start + (NO_LANES.overlap if NO_LANES.overlap >= 0 else sc.tolerances.overlap) / 2
         if split_part(sp) < 0 and p.slot > 0:
             assert station - mesh_end >= ramp - 1e-9
-    assert all(sp.transition_length == 0.0 for sp in narrow)
+    assert all(sp.transition_length == 0.0 for sp in narrow if split_part(sp) > 0)
     assert type(L).from_dict(L.to_dict()).specs == L.specs  # layout.json keeps it
     assert group(sc, pieces, None, NO_LANES).strips == L.strips  # deterministic
 
@@ -96,7 +97,9 @@ def test_the_wide_part_folds_into_a_fan_that_meets_the_narrow_cross_section(arch
         np.testing.assert_allclose(V[list(e.a)], V[list(e.b)], atol=1e-9)
     assert {g.vertex_piece[v] for e in g.neighbour_edges for v in (*e.a, *e.b)} == set(range(len(g.pieces)))
     (a_s, k2, _), k1 = L.stats["splits"][0], L.stats["branching"][0]
-    wide = [sp for sp in L.specs if sp.transition_length > 0]
+    bc = branch_changes(L.specs)
+    is_wide = {sp.index: bc.get(sp.parent, 0) == split_part(sp) != 0 for sp in L.specs}
+    wide = [sp for sp in L.specs if is_wide[sp.index]]
     n_t = sum(len(p.fold_lines) for p in L.placed())  # the staggering's fold lines come first
     fan = list(g.fold_edges[n_t:])
     # per wide piece, one diagonal to each of the narrow part's seams on its end edge but
@@ -123,7 +126,7 @@ def test_the_wide_part_folds_into_a_fan_that_meets_the_narrow_cross_section(arch
     # the narrow strips' offset (ridge +h_n/2, valley -h_n/2 along the normal)
     ss = span_surface(sc)
     h_n = float(np.interp(a_s, analyse(sc, NO_LANES).a, analyse(sc, NO_LANES).depth)) / max(k1, k2)
-    narrow = [sp for sp in L.specs if split_part(sp) != 0 and sp.transition_length == 0]
+    narrow = [sp for sp in L.specs if split_part(sp) != 0 and not is_wide[sp.index]]
     checked = 0
     for sp in narrow:
         for b, kind in zip(sp.seam_b, sp.seam_kinds):
@@ -131,7 +134,7 @@ def test_the_wide_part_folds_into_a_fan_that_meets_the_narrow_cross_section(arch
             q = np.asarray(ss.points(np.array([a_s]), np.array([b])))[0]
             n = np.asarray(ss.normals(np.array([a_s]), np.array([b])))[0]
             hit = np.linalg.norm(V - (q + z * n), axis=1) < 1e-9
-            owners = {L.specs[L.placed()[g.vertex_piece[v]].strip].transition_length > 0 for v in np.flatnonzero(hit)}
+            owners = {is_wide[L.placed()[g.vertex_piece[v]].strip] for v in np.flatnonzero(hit)}
             assert owners == {True, False}, (b, kind)  # on both the wide and the narrow pieces
             checked += 1
     assert checked == 2 * len(narrow)
@@ -151,7 +154,8 @@ def test_a_branch_transition_form_finds(arch_branch, mode):
         # may leave a nearly flat one, 3 deg at 1 -> 3, bent the other way: -5 deg)
         assert r["mountain_valley_violations"] == 0
     fans = [p for p in ff.pieces if len(p.fold_lines) > len([q for q in L.placed() if q.key == p.key][0].fold_lines)]
-    assert len(fans) == sum(sp.transition_length > 0 for sp in L.specs)
+    bc = branch_changes(L.specs)
+    assert len(fans) == sum(bc.get(sp.parent, 0) == split_part(sp) != 0 for sp in L.specs)
 
 
 def test_the_reverse_transition_on_the_canopy_form_finds():

@@ -55,7 +55,8 @@ it.  A corrugation split at a station (:func:`strips_for`'s ``splits``) is built
 to the station and another from there on; where the branch count changes there (a branch
 transition), the wider part's strips carry a ``transition_length`` (:func:`transition_length`):
 the piece meeting the transition keeps that long a face free of fold lines, which the mesh
-graph folds into a fan down to the narrower part's cross-section.
+graph folds into a fan down to the narrower part's cross-section; the narrower part's
+strips before the station carry it too, so that their last pieces are no short leftovers.
 """
 
 from __future__ import annotations
@@ -289,8 +290,13 @@ def strips_for(scene: DesignScene, an: SurfaceAnalysis, branching: list[int] | t
             else:
                 start, joined = ts, (True, False)
             k_other = int(splits[parent][1]) if part < 0 else branching[parent]
-            if kb < k_other:  # the wider part of a branch split
-                ramp = transition_length(float(np.interp(a_s, an.a, an.depth)), kb, k_other)
+            if kb != k_other and (kb < k_other or part < 0):
+                # a branch split: the wider part's fan face, and any strip's last piece before
+                # the station (else the leftover a strip's last slot takes, as short as
+                # min_length, carries the transition's distortion: on the canopy its faces
+                # turned over), are kept long and free of staggering folds
+                h_s = float(np.interp(a_s, an.a, an.depth))
+                ramp = transition_length(h_s, min(kb, k_other), max(kb, k_other))
         specs.append(StripSpec(
             index=idx, corrugation=sub_index, side=side, parent=parent, length=end,
             stations=stations, widths=widths, depths=h, seam_b=(b0, b1), seam_kinds=(left, right),

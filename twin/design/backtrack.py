@@ -457,7 +457,7 @@ def _placed_records(search: _Search) -> list[list[PlacedPiece]]:
             m0 = f0 + (rules.overlap / 2 if k > 0 else 0.0)
             m1 = f1 - (rules.overlap / 2 if k < len(strip) - 1 else 0.0)
             fst = spaced_folds(fst, m0, m1, rules.min_fold_gap)
-            if spec.transition_length > 0.0:  # a branch transition's fan face: no fold line in it
+            if spec.transition_length > 0.0:  # the piece meeting a branch transition: no fold near it
                 if spec.joined[1] and k == len(strip) - 1:
                     fst = [f for f in fst if max(f) <= spec.length - spec.transition_length]
                 elif spec.joined[0] and k == 0:

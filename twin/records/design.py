@@ -300,11 +300,12 @@ class StripSpec(Record):
             ``widths`` and ``depths`` always cover the whole guide curve.
         joined: ``(at start, at end)``: that end of the strip is a split's transition
             joint (the pieces on both sides lap across it, lap centred on the station).
-        transition_length: on the wider part of a branch split (its branch count changes at
-            the station, :func:`twin.design.analysis.strips_for`), how far from the station
-            the piece meeting the transition has no fold line, so that its end face, folded
-            into a fan to meet the narrower part's cross-section, ramps gently enough (m);
-            0 elsewhere.
+        transition_length: at a branch split (its branch count changes at the station,
+            :func:`twin.design.analysis.strips_for`), how far from the station the piece
+            meeting the transition has no fold line and at least reaches (m): on the wider
+            part so that its end face, folded into a fan to meet the narrower part's
+            cross-section, ramps gently enough; on the narrower part before the station so
+            that its last piece is no short leftover; 0 elsewhere.
     """
 
     SCHEMA = "twin.strip_spec/1"
