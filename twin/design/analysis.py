@@ -309,10 +309,11 @@ def strips_for(scene: DesignScene, an: SurfaceAnalysis, branching: list[int] | t
 #: The steepest ramp of a branch transition's fan (deg): the wider part's end face takes a
 #: seam from its own ridge height down to the narrower part's valley (or the reverse) over
 #: :func:`transition_length`.  Measured with ``max_lanes=1`` (canopy at 6, 8 and 10
-#: corrugations, saddle, vault3; fast and settled form-finding): at 45 deg the canopy's fan
-#: folds came out bent the other way (fold errors 230-285 deg at 8 and 10 corrugations); at
-#: 30 deg all converge and the worst fold error at 10 corrugations is 28 deg; at 20 deg the
-#: canopy at 10 corrugations has no layout (the pieces meeting a transition must be longer).
+#: corrugations, saddle, vault3; fast and settled form-finding; the wide part's rule only):
+#: at 45 deg the canopy's fan folds came out bent the other way (fold errors 230-285 deg at
+#: 8 and 10 corrugations); at 30 deg all converge and the worst fold error at 10
+#: corrugations is 28 deg; at 20 deg the canopy at 10 corrugations has no layout (the
+#: pieces meeting a transition must be longer).  ``benchmarks/bench_branching.py`` sweeps it.
 TRANSITION_RAMP_DEG = 30.0
 
 
