@@ -75,6 +75,10 @@ def test_quads_inside_matches_shapely(poly, xy):
         return
     P = shapely.Polygon(poly)
     Q = shapely.Polygon(hull)
+    # the test shrinks Q by the tolerance: a sliver thinner than that (hypothesis found a hull
+    # 1e-121 m thin) is judged by its centroid alone, which is the contract, not an error
+    if Q.area / max(Q.length, 1e-300) < 1e-9:
+        return
     ours = bool(geo.quads_inside(hull[None], poly, 1e-12)[0])
     if P.buffer(-1e-7).contains(Q):
         assert ours
@@ -178,3 +182,16 @@ def test_chord_along_an_edge_and_through_a_reflex_vertex():
     # along the bottom edge; through the reflex corner along y = 0.3; from (0, 0.3) to the
     # top of the inner arm (inside); across the notch (outside)
     assert pq.chords_inside(p, q).tolist() == [True, True, True, False]
+
+
+def test_quads_inside_judges_a_sliver_thinner_than_the_tolerance_by_its_centroid():
+    """The containment test shrinks the quad by ``tol``: a quad thinner than that has no
+    interior left for an outline edge to enter, so its centroid decides (hypothesis found
+    such a hull, 1e-121 m thin, reaching out of a triangle).  As thick as a micrometre, the
+    same quad pokes out and is outside."""
+    tri = np.array([[-0.5, 0.866025404], [-0.5, -0.866025404], [1.0, 0.0]])
+    for thick, inside in ((1e-121, True), (1e-6, False)):
+        q = np.array([[-1.0, 0.0], [0.0, 0.0], [1.0, 1e-3 * thick], [0.0, thick]])
+        hull = geo.convex_hull(q)
+        assert len(hull) == 4
+        assert bool(geo.quads_inside(hull[None], tri, 1e-12)[0]) is inside
