@@ -185,7 +185,7 @@ def flap_corners(built: Built, P: np.ndarray) -> np.ndarray:
     _, _, ia, ib, w, sd, _ = _flap_index(built)
     a, b = P[ia, :2], P[ib, :2]
     t = b - a
-    L = np.hypot(t[:, 0], t[:, 1])
+    L = np.maximum(np.hypot(t[:, 0], t[:, 1]), 1e-300)  # (a collapsed edge: a flap of zero length, no NaN)
     t = t / L[:, None]
     n = np.stack([-t[:, 1], t[:, 0]], axis=1) * sd[:, None]
     c = np.minimum(FLAP_CHAMFER * w, 0.45 * L)[:, None]
@@ -263,15 +263,8 @@ def check_points(built: Built, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     pts, pc, ia, ib, w, sd, owner = _flap_index(built)
     if not len(ia):
         return P[pts, :2], pc
-    a = P[ia, :2]
-    b = P[ib, :2]
-    t = b - a
-    L = np.maximum(np.linalg.norm(t, axis=1), 1e-300)
-    t = t / L[:, None]
-    n = np.stack([-t[:, 1], t[:, 0]], axis=1) * sd[:, None]
-    c = np.minimum(FLAP_CHAMFER * w, 0.45 * L)[:, None]
-    return (np.concatenate([P[pts, :2], a + w[:, None] * n + c * t, b + w[:, None] * n - c * t]),
-            np.concatenate([pc, owner, owner]))
+    corners = flap_corners(built, P)
+    return np.concatenate([P[pts, :2], corners[:, 3], corners[:, 2]]), np.concatenate([pc, owner, owner])
 
 
 def fast_check(built: Built, P: np.ndarray) -> np.ndarray:
