@@ -118,6 +118,7 @@ class DesignInputs:
 def plot_layout(layout, graph, path: Path, title: str = "") -> Path:
     """The 2D layout picture (PNG): strips side by side, unrolled, pieces coloured by metal,
     with the graph's fold lines (staggering and a branch transition's fan) when it is given."""
+    import cv2
     import matplotlib
     import numpy as np
 
@@ -149,8 +150,6 @@ def plot_layout(layout, graph, path: Path, title: str = "") -> Path:
             ax.text(cx, 0.5 * (y0 + y1), p.key, ha="center", va="center", fontsize=5, rotation=90)
             pi = keys.index(p.key) if p.key in keys else None
             if pi is not None:  # the graph's folds, from the piece frame into the picture's trapezoid
-                import cv2
-
                 H = cv2.getPerspectiveTransform(np.asarray(p.quad, np.float32), np.asarray(poly, np.float32))
                 lines = [(np.asarray([graph.vertices_2d[f.v0], graph.vertices_2d[f.v1]], float), f.kind)
                          for f in folds_of.get(pi, [])]
