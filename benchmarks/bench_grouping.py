@@ -37,6 +37,7 @@ from twin.design.cpsat import small_instance, solve_exact  # noqa: E402
 from twin.design.grouping import group, search  # noqa: E402
 from twin.design.scene import load_scene  # noqa: E402
 from twin.records.design import GroupingParams  # noqa: E402
+from twin.errors import DesignInfeasible  # noqa: E402
 from twin.stock.classify import classify_many  # noqa: E402
 from twin.stock.synth import synthesize  # noqa: E402
 
@@ -78,26 +79,31 @@ def genome_case(sc, n: int) -> None:
                 if cold:
                     clear_memos()
                 c = time.process_time()
-                lay = group(sc, pieces, None, prm)
+                try:
+                    lay = group(sc, pieces, None, prm)
+                except DesignInfeasible:  # the loop scores such a genome infeasible: timed all the same
+                    lay = None
                 dt = time.process_time() - c
                 best = dt if best is None else min(best, dt)
             cpu.append(best)
             lays.append(lay)
         return statistics.median(cpu), lays
 
-    group(sc, pieces, None, P[0])
     c_warm, L_warm = run(False)
     c_cold, L_cold = run(True)
-    assert all(a.strips == b.strips for a, b in zip(L_warm, L_cold))
+    assert all((a is None and b is None) or (a is not None and b is not None and a.strips == b.strips)
+               for a, b in zip(L_warm, L_cold))
+    infeasible = sum(x is None for x in L_warm)
+    L_warm = [x for x in L_warm if x is not None]
     print(f"canopy / canopy-243, {n} random genomes (the loop's calls): grouping {c_warm * 1e3:.0f} ms CPU median; "
-          f"memos cleared each call {c_cold * 1e3:.0f} ms (x{c_cold / c_warm:.1f}); same layouts; mean cost "
+          f"memos cleared each call {c_cold * 1e3:.0f} ms (x{c_cold / c_warm:.1f}); same layouts; "
+          f"{infeasible} infeasible (DesignInfeasible, timed too); mean cost "
           f"{statistics.mean(x.cost for x in L_warm):.3f} m^2, mean placements "
           f"{statistics.mean(len(x.placed()) for x in L_warm):.1f}, nodes median "
           f"{statistics.median(x.stats['nodes'] for x in L_warm):.0f}")
 
 
 def split_case() -> None:
-    from twin.errors import DesignInfeasible
     from twin.records.stock import Piece
 
     def rect(pid, L, W):
