@@ -72,11 +72,12 @@ def run(ctx) -> None:
         if sel.exists():
             shutil.rmtree(sel)
         shutil.copytree(src, sel)
-        # the refinement step: the loop form-found in the fast mode; the selection is
-        # form-found again to the settled state before it is fabricated
+        # the refinement step: the selection on its settled form (the front's refinement's
+        # where it has one, else form-found again) before it is fabricated
         from twin.design.optimize.evaluator import refine_solution
+        from twin.design.optimize.refine import settled_of
 
-        refined = refine_solution(sel, str(root / f"{name}.toml"), seed=ctx.seed)
+        refined = refine_solution(sel, str(root / f"{name}.toml"), seed=ctx.seed, **settled_of(a, sid))
         ctx.log(f"optimise: selection {sid} refined ({refined['refined']['mode']} form): deflection "
                 f"{refined['objectives']['deflection_mm']:.1f} mm, feasible {refined['feasible']}")
         layout = json.loads((sel / "layout.json").read_text())

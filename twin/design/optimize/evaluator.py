@@ -33,8 +33,8 @@ from twin.records.design import GroupingParams
 #: The loop's grouping parameters without station splits (see ``DesignEvaluator.splits``).
 _NO_SPLITS = GroupingParams(split_at=())
 
-__all__ = ["DesignEvaluator", "supports_of", "inputs_for", "refine_solution", "write_json_fast", "write_candidate_files",
-           "design_key", "FORMFIND_MODES", "EVALUATION_MODES", "SCREEN_MARGIN"]
+__all__ = ["DesignEvaluator", "supports_of", "inputs_for", "form_and_evaluate", "refine_solution", "write_json_fast",
+           "write_candidate_files", "design_key", "FORMFIND_MODES", "EVALUATION_MODES", "SCREEN_MARGIN", "REFINE_SECONDS"]
 
 #: per process: (scene path, stock, seed) → (DesignInputs, deflection limit)
 _CACHE: dict[tuple, tuple] = {}
@@ -189,9 +189,7 @@ class DesignEvaluator:
 
     def _evaluate(self, inp, limit, layout, graph, mode: str):
         """``(FormFound, evaluation)`` of a layout on its ``mode`` form."""
-        ff, _ = form_find_graph(graph, inp.scene, mode=mode, max_iter=FORMFIND_MODES[mode],
-                                max_seconds=self.formfind_seconds)
-        return ff, evaluate(inp.scene, inp.by_id, layout, ff, limit=limit, supports=list(ff.supports) or list(ff.anchors))
+        return form_and_evaluate(inp, layout, graph, mode, max_seconds=self.formfind_seconds, limit=limit)
 
     def _candidate(self, x, res: dict, seconds: float) -> Candidate:
         genome = [float(v) for v in x]
@@ -242,6 +240,27 @@ class DesignEvaluator:
         return workdir.parent / ".designs" / (f"{key}.json" if self.formfind == "fast" else f"{key}.{self.formfind}.json")
 
 
+def form_and_evaluate(inp, layout, graph, mode: str = "settled", ff=None, max_seconds: float | None = None,
+                      limit=None, **kw) -> tuple:
+    """``(FormFound, evaluation)`` of a layout on its ``mode`` form: the loop's candidates,
+    :func:`~.refine.refine_front`'s settled forms and :func:`refine_solution` all go through here.
+
+    Args:
+        inp: :class:`twin.design.cli.DesignInputs` (scene, stock by id).
+        layout, graph: the candidate's :class:`~twin.records.design.Layout` and mesh graph.
+        mode: form-finding mode, a key of :data:`FORMFIND_MODES` (its iteration cap).
+        ff: a :class:`~twin.records.formfind.FormFound` of this graph in ``mode`` found before
+            (read back from its ``formfound.json``): evaluated as it is, not form-found again.
+        max_seconds: form-finding's wall-clock budget (s; ``None``: the iteration cap alone).
+        limit: precomputed deflection limit (:func:`~twin.design.evaluate.deflection_limit`).
+        kw: more of :func:`~twin.design.evaluate.evaluate`'s options (``trend``, ``panels``).
+    """
+    if ff is None:
+        ff, _ = form_find_graph(graph, inp.scene, mode=mode, max_iter=FORMFIND_MODES[mode], max_seconds=max_seconds)
+    return ff, evaluate(inp.scene, inp.by_id, layout, ff, limit=limit, supports=list(ff.supports) or list(ff.anchors),
+                        **kw)
+
+
 def write_candidate_files(wd: Path, layout, graph_json: str, ff, ev: dict, params) -> dict[str, str]:
     """A candidate's compact JSON files in ``wd``: ``layout``, ``meshgraph`` (its text,
     :func:`twin.records.compact_json` of the graph), ``formfound``, ``structure`` (the
@@ -282,15 +301,32 @@ def _write_text(path: Path, text: str) -> Path:
     return path
 
 
+#: :func:`refine_solution`'s wall-clock budget of the settled form-finding (s)
+REFINE_SECONDS = 20.0
+
+
 def refine_solution(sol_dir: Path, scene_path: str, stock: str | None = None, seed: int = 0,
-                    max_seconds: float = 20.0) -> dict:
-    """The refinement step after selection: form-find a chosen candidate again in the
-    settled mode (the loop used the fast one) and re-evaluate it with the local panel check
-    and the support trend (corrugation depth and sheet stiffness against the distance from
-    the support, :func:`twin.design.metrics.support_trend`), rewriting its
-    ``formfound.json``/``.obj`` and ``structure.json``.  Returns the new evaluation."""
+                    max_seconds: float = REFINE_SECONDS, settled: Path | None = None,
+                    budget: float | None = None) -> dict:
+    """The refinement step after selection: the chosen candidate on its settled form,
+    re-evaluated with the local panel check and the support trend (corrugation depth and
+    sheet stiffness against the distance from the support,
+    :func:`twin.design.metrics.support_trend`), rewriting its ``formfound.json``/``.obj`` and
+    ``structure.json`` (each via a temporary file and rename).  Returns the new evaluation.
+
+    The settled form is taken from ``settled`` when that holds one of the same design
+    (:func:`~.refine.refine_front`'s ``RUN/settled/<id>/``, found by
+    :func:`~.refine.settled_of`: the same ``meshgraph.json``) that no clock stopped: it took
+    less than ``budget`` (the wall-clock budget it was form-found with; ``None``: none) and
+    than ``max_seconds``.  Else the candidate is form-found again in the settled mode (the
+    same iteration cap, :data:`FORMFIND_MODES`, ``max_seconds`` of wall clock).  Either way
+    the numbers are the same: form-finding is deterministic without a clock, and the
+    evaluation runs on the form alone.  Taking it halves the step (CPU, median of a tiny
+    run's refined solutions: canopy 0.80 → 0.40 s, arch 0.22 → 0.13 s; what is left is the
+    inputs, the evaluation with its panel check, and the writes).  A settled form-finding or
+    evaluation that fails keeps the loop's form and says why (``structure.json``'s ``refined``).
+    """
     from twin.design.cli import DesignInputs
-    from twin.design.formfind.bridge import form_find_graph
     from twin.errors import TwinError
     from twin.records import read_json
     from twin.records.design import Layout, MeshGraph
@@ -299,10 +335,9 @@ def refine_solution(sol_dir: Path, scene_path: str, stock: str | None = None, se
     inp = DesignInputs(scene_path, stock, seed)
     layout = Layout.from_dict(read_json(sol_dir / "layout.json"))
     graph = MeshGraph.from_dict(read_json(sol_dir / "meshgraph.json"))
+    found = _settled_form(sol_dir, settled, budget, max_seconds)
     try:
-        ff, _ = form_find_graph(graph, inp.scene, mode="settled", max_seconds=max_seconds)
-        ev = evaluate(inp.scene, inp.by_id, layout, ff, supports=list(ff.supports) or list(ff.anchors),
-                      trend=True, panels=True)
+        ff, ev = form_and_evaluate(inp, layout, graph, "settled", ff=found, max_seconds=max_seconds, trend=True, panels=True)
     except TwinError as exc:  # keep the loop's (fast) form, and say why
         ev = read_json(sol_dir / "structure.json")
         ev["refined"] = {"mode": "fast", "reason": f"settled form-finding failed: {exc}"}
@@ -313,3 +348,22 @@ def refine_solution(sol_dir: Path, scene_path: str, stock: str | None = None, se
     ff.write_obj(sol_dir / "formfound.obj")
     write_json_atomic(sol_dir / "structure.json", ev)
     return ev
+
+
+def _settled_form(sol_dir: Path, settled: Path | None, budget: float | None, max_seconds: float):
+    """The FormFound record in ``settled/formfound.json`` when :func:`refine_solution` may take
+    it for ``sol_dir``'s design (see there), else ``None``."""
+    if settled is None:
+        return None
+    from twin.errors import RecordError
+    from twin.records import read_json
+    from twin.records.formfind import FormFound
+
+    settled = Path(settled)
+    try:
+        if (settled / "meshgraph.json").read_bytes() != (sol_dir / "meshgraph.json").read_bytes():
+            return None
+        ff = FormFound.from_dict(read_json(settled / "formfound.json"))
+    except (OSError, RecordError):  # gone or unreadable: form-find again
+        return None
+    return ff if ff.seconds < min(max_seconds, float("inf") if budget is None else budget) else None

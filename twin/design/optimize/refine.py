@@ -13,7 +13,9 @@ evaluation.  The archive's meta ``refined`` keeps, per solution id, ``{"objectiv
 "constraints", "feasible", "reason", "dir"}``.  :func:`~.report.write_pareto` puts them
 beside the loop's numbers (``"settled"`` per solution) together with :func:`fidelity`, which
 says how far the fast numbers were off.  The search itself, and the front's membership and
-order, stay the loop's.
+order, stay the loop's.  Selecting a refined solution (``twin design select``, the demo) takes
+its settled form from there instead of form-finding it again (:func:`settled_of`,
+:func:`~.evaluator.refine_solution`).
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ import numpy as np
 
 from twin.design.optimize.archive import Archive, Candidate, solution_id
 
-__all__ = ["refine_front", "refines", "fidelity", "DEFAULT_TOP"]
+__all__ = ["refine_front", "refines", "settled_of", "fidelity", "DEFAULT_TOP"]
 
 #: how many of the ranked front :func:`refine_front` evaluates again by default
 #: (``twin design run --refine N``): ~0.5 s each on the canopy
@@ -73,6 +75,17 @@ def refine_front(run: Path, archive: Archive, evaluator, ranked: list[Candidate]
         if progress is not None:
             progress(k + 1, len(todo))
     return refined
+
+
+def settled_of(archive: Archive, sid: str) -> dict:
+    """:func:`~.evaluator.refine_solution`'s keywords to take solution ``sid``'s settled form
+    from :func:`refine_front`'s directory instead of form-finding it again: ``{"settled": dir,
+    "budget": the run's form-finding budget (s) or None}``; ``{}`` when the run has no settled
+    evaluation of it (not refined, its refinement failed, or a screened/settled run)."""
+    d = ((archive.get_meta("refined", {}) or {}).get(sid) or {}).get("dir")
+    if not d:
+        return {}
+    return {"settled": Path(d), "budget": (archive.get_meta("evaluator", {}) or {}).get("formfind_seconds")}
 
 
 def fidelity(solutions: list[dict]) -> dict:
