@@ -107,14 +107,26 @@ def test_the_design_is_what_it_claims(case):
     assert Polygon(ffp.cut_outline).is_valid and Polygon(ffp.cut_outline).exterior.is_ccw
     assert unary_union([Polygon(f) for f in faces2.values()]).area == pytest.approx(W * L)
     # one apex on the outline's side where the three body folds meet
-    (apex, ks), = fan_apexes(ffp.cut_outline, ffp.fold_lines)
-    assert math.dist(apex, tf(*P)) < 1e-12 and ks == (0, 1, 2)
+    (apex, ks, flaps), = fan_apexes(ffp.cut_outline, ffp.fold_lines)
+    assert math.dist(apex, tf(*P)) < 1e-12 and ks == (0, 1, 2) and flaps == ()
     # the 3D faces are congruent with the flat ones and meet along the fold lines
     for k in faces2:
         f2, f3 = np.array(faces2[k]), np.array(faces3[k])
         assert np.allclose(np.linalg.norm(f2 - np.roll(f2, 1, 0), axis=1),
                            np.linalg.norm(f3 - np.roll(f3, 1, 0), axis=1))
     assert min(q[2] for f in faces3.values() for q in f) < -0.01 or max(q[2] for f in faces3.values() for q in f) > 0.01
+
+
+def test_fan_apexes_count_body_folds_and_list_the_flaps_folds_ending_there():
+    cut = [(0.0, 0.0), (W, 0.0), (W, L), (0.0, L)]
+    across, diag, flap, far = (P, (W, 0.6)), (P, UR), (P, (0.015, L)), ((0.1, 0.0), (0.1, 0.3))
+    # two body folds make the fan; the flap's fold ending there is listed, the other flap's is not
+    assert fan_apexes(cut, [across, flap, diag, far], flaps={1, 3}) == [(P, (0, 2), (1,))]
+    # a flap's fold meeting one body fold at the outline is no fan (as two body folds it is)
+    assert fan_apexes(cut, [across, flap], flaps=(1,)) == []
+    assert fan_apexes(cut, [across, flap]) == [(P, (0, 1), ())]
+    # ends off the outline are no apex
+    assert fan_apexes(cut, [((0.1, 0.5), (W, 0.5)), ((0.1, 0.5), UR)]) == []
 
 
 def test_pattern_is_a_simple_polygon_inside_the_outline_with_a_relief_at_the_apex(case):

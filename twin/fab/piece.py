@@ -46,7 +46,7 @@ from typing import Iterable, Sequence
 from twin.errors import FabricationError
 from twin.fab.flat import flat_pattern
 from twin.fab.folds import plan_fold
-from twin.fab.relief import apex_clearance, cut_reliefs, fan_apexes, notch_radius, relief_diameter
+from twin.fab.relief import apex_clearance, band, cut_reliefs, fan_apexes, notch_radius, relief_diameter
 from twin.fab.springback import SpringbackTable
 from twin.fab.strokes import rescale_strokes
 from twin.fab.tooling import DIE_SET
@@ -242,10 +242,8 @@ def _check_bend_zones(piece_id: str, thickness: float, cut: Sequence[Pt], folds:
         n = (-u[1], u[0])
         fl = flange_lengths(cut, f.line)
         sig = 1.0 if fl[0] < fl[1] else -1.0  # the flap: the short side (left of the line for +1)
-        big = 10.0 * (math.sqrt(poly.area) + L)
-        side = Polygon([(x0, y0), (x1, y1), (x1 + sig * n[0] * big, y1 + sig * n[1] * big),
-                        (x0 + sig * n[0] * big, y0 + sig * n[1] * big)])
-        region = poly.intersection(side)
+        region = poly.intersection(band((x0, y0), (x1, y1), (sig * n[0], sig * n[1]), 0.0,
+                                        10.0 * (math.sqrt(poly.area) + L)))
         line = LineString(f.line).buffer(1e-9)
         flap = [g for g in getattr(region, "geoms", [region]) if g.geom_type == "Polygon" and g.intersects(line)]
         if not flap:
@@ -281,8 +279,7 @@ def _check_bend_zones(piece_id: str, thickness: float, cut: Sequence[Pt], folds:
 
 def _fan_folds(cut, folds, joints) -> set[int]:
     """Indices of the body folds that end at a fan apex of the input (:func:`twin.fab.relief.fan_apexes`)."""
-    body = [k for k in range(len(folds)) if not (joints and k in joints)]
-    return {body[i] for _, ks in fan_apexes(cut, [folds[k][0] for k in body]) for i in ks}
+    return {k for _, ks, _ in fan_apexes(cut, [line for line, _, _ in folds], joints or ()) for k in ks}
 
 
 def plan_piece(piece_id: str, metal: str, thickness: float, cut: Sequence[Pt],
@@ -462,9 +459,8 @@ def _relieve(piece_id, thickness, cut, folds, specs, plan_all):
     body fold at a corner the flat pattern's square strip ends do, as before), the folds planned
     again on the relieved outline with their lines starting at the notch (three passes at most:
     a die chosen anew for the shorter line may need a larger hole)."""
-    body = [k for k, f in enumerate(specs) if f.joint is None]  # a joint flap's fold alone makes no fan
-    apexes = [(p, tuple(k for k, f in enumerate(specs) if min(math.dist(p, q) for q in f.line) <= 1e-6))
-              for p, _ in fan_apexes(cut, [specs[k].line for k in body])]
+    flaps = [k for k, f in enumerate(specs) if f.joint is not None]
+    apexes = [(p, tuple(sorted(ks + fl))) for p, ks, fl in fan_apexes(cut, [f.line for f in specs], flaps)]
     if not apexes:
         return cut, specs, []
     lines0 = [line for line, _, _ in folds]

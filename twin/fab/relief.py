@@ -45,11 +45,11 @@ the sagging panel props the sheet (the 10 deg fold loaded 15.5 deg, tests/sim/te
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from typing import Collection, Sequence
 
 from twin.errors import FabricationError
 
-__all__ = ["RELIEF_STEP", "JAW_WIDTH", "notch_radius", "fan_apexes", "relief_diameter", "cut_reliefs",
+__all__ = ["RELIEF_STEP", "JAW_WIDTH", "notch_radius", "fan_apexes", "band", "relief_diameter", "cut_reliefs",
            "apex_clearance"]
 
 Pt = tuple[float, float]
@@ -77,14 +77,20 @@ def _ends(line) -> tuple[Pt, Pt]:
     return (float(x0), float(y0)), (float(x1), float(y1))
 
 
-def fan_apexes(cut: Sequence[Pt], lines: Sequence[tuple[Pt, Pt]]) -> list[tuple[Pt, tuple[int, ...]]]:
-    """``[(apex, fold indices)]``: points on the outline ``cut`` (n, 2) where two or more of the
-    fold ``lines`` end together (within 1 um), in the order first met."""
+def fan_apexes(cut: Sequence[Pt], lines: Sequence[tuple[Pt, Pt]], flaps: Collection[int] = ()
+               ) -> list[tuple[Pt, tuple[int, ...], tuple[int, ...]]]:
+    """``[(apex, fan folds, flap folds)]``: points on the outline ``cut`` (n, 2) where two or more
+    of the body fold ``lines`` end together (within 1 um), in the order first met, with the indices
+    into ``lines`` of those folds and of the joint flaps' folds that end there too.  ``flaps``: the
+    indices of the joint flaps' folds, which make no fan (a flap's fold alone, or flaps' folds
+    meeting one body fold at a corner: the flat pattern's square strip ends do there)."""
     from shapely.geometry import Point, Polygon
 
     ring = Polygon(cut).exterior
     out: list[tuple[Pt, list[int]]] = []
     for k, line in enumerate(lines):
+        if k in flaps:
+            continue
         for e in _ends(line):
             for p, ks in out:
                 if math.dist(p, e) <= _SHARED:
@@ -93,7 +99,11 @@ def fan_apexes(cut: Sequence[Pt], lines: Sequence[tuple[Pt, Pt]]) -> list[tuple[
                     break
             else:
                 out.append((e, [k]))
-    return [(p, tuple(ks)) for p, ks in out if len(ks) >= 2 and ring.distance(Point(p)) <= _SHARED]
+
+    def ending(p):  # the flaps' folds that end at p
+        return tuple(k for k in sorted(flaps) if min(math.dist(p, e) for e in _ends(lines[k])) <= _SHARED)
+
+    return [(p, tuple(ks), ending(p)) for p, ks in out if len(ks) >= 2 and ring.distance(Point(p)) <= _SHARED]
 
 
 def _ray(apex: Pt, line) -> tuple[Pt, float]:
@@ -104,15 +114,20 @@ def _ray(apex: Pt, line) -> tuple[Pt, float]:
     return ((far[0] - apex[0]) / L, (far[1] - apex[1]) / L), L
 
 
-def _zone(apex: Pt, u: Pt, L: float, b: float):
-    """The bend zone of a fan fold: the strip ``|s| <= b`` from the apex along ``u`` (shapely)."""
+def band(a: Pt, b: Pt, n: Pt, s0: float, s1: float):
+    """The quadrilateral (shapely, counter-clockwise for ``s0 < s1`` and ``n`` the left normal of
+    a->b) swept by the segment ``a``-``b`` moved from ``s0`` to ``s1`` (m) along the unit vector
+    ``n``: corners ``a + s0 n, b + s0 n, b + s1 n, a + s1 n``.  A fold's bend zone (``s1 = -s0``
+    about its line); the sheet beside a line out to a far ``s1``."""
     from shapely.geometry import Polygon
 
-    n = (-u[1], u[0])
-    ax, ay = apex
-    return Polygon([(ax + n[0] * b, ay + n[1] * b), (ax - n[0] * b, ay - n[1] * b),
-                    (ax + u[0] * L - n[0] * b, ay + u[1] * L - n[1] * b),
-                    (ax + u[0] * L + n[0] * b, ay + u[1] * L + n[1] * b)])
+    return Polygon([(a[0] + n[0] * s0, a[1] + n[1] * s0), (b[0] + n[0] * s0, b[1] + n[1] * s0),
+                    (b[0] + n[0] * s1, b[1] + n[1] * s1), (a[0] + n[0] * s1, a[1] + n[1] * s1)])
+
+
+def _zone(apex: Pt, u: Pt, L: float, b: float):
+    """The bend zone of a fan fold: the strip ``|s| <= b`` from the apex along ``u`` (:func:`band`)."""
+    return band(apex, (apex[0] + u[0] * L, apex[1] + u[1] * L), (-u[1], u[0]), -b, b)
 
 
 def relief_diameter(apex: Pt, lines: Sequence[tuple[Pt, Pt]], half_widths: Sequence[float], thickness: float,
@@ -213,9 +228,8 @@ def apex_clearance(cut: Sequence[Pt], apex: Pt, folds: Sequence, k: int, done: S
 
         def sagging(depth):  # the far side where the panel sags more than ``depth`` below the sheet's plane
             o = (apex[0] + side * nv[0] * depth / sin_j, apex[1] + side * nv[1] * depth / sin_j)
-            return Polygon([(o[0] - v[0] * big, o[1] - v[1] * big), (o[0] + v[0] * big, o[1] + v[1] * big),
-                            (o[0] + v[0] * big + side * nv[0] * big, o[1] + v[1] * big + side * nv[1] * big),
-                            (o[0] - v[0] * big + side * nv[0] * big, o[1] - v[1] * big + side * nv[1] * big)])
+            return band((o[0] - v[0] * big, o[1] - v[1] * big), (o[0] + v[0] * big, o[1] + v[1] * big),
+                        (side * nv[0], side * nv[1]), 0.0, big)
 
         hits = [sheet.intersection(sagging(_SAG_TOL)).intersection(c) for c in crests]
         hits.append(sheet.intersection(sagging(rd + _SAG_TOL)).intersection(jaws))
