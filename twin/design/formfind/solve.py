@@ -32,7 +32,7 @@ from twin.errors import FormFindingError
 if TYPE_CHECKING:
     from twin.records.formfind import FormFound
 
-__all__ = ["FormResult", "form_find", "to_record", "StallWatch", "outside_distance", "SOLVERS", "STOPS"]
+__all__ = ["FormResult", "form_find", "warm_kernels", "to_record", "StallWatch", "outside_distance", "SOLVERS", "STOPS"]
 
 SOLVERS = ("projective", "dr")
 STOPS = ("settled", "residual")
@@ -78,6 +78,38 @@ FAST_LINE_SEARCH = (1.0 / 16.0, True)
 FAST_STALL = (8, 0.8)
 
 
+#: whether this process has run the compiled kernels (:func:`warm_kernels`)
+_WARM: dict[str, bool] = {}
+
+
+def warm_kernels(model: FormModel) -> None:
+    """Run ``model``'s goals, solver steps and residual tests once, untimed, the first time a
+    process form-finds with a wall-clock budget.
+
+    numba compiles the kernels (:mod:`.kernels`) on first use, or loads them from its cache:
+    7.5-13 s CPU on a fresh clone, ~2 s with the cache written (BENCHMARKS.md "Form-finding").
+    Inside a solve's ``max_seconds`` that first use stopped the form short (the first
+    ``twin design layout`` of a clone, 5 s budget, did not converge), so the answer depended
+    on the cache's state.  The throwaway solve has its own goals and closest-point history
+    (:func:`.model.build`), so no later result depends on it."""
+    from twin.design.formfind.goals import jit
+
+    if _WARM.get("done") or jit() is None:
+        return
+    _WARM["done"] = True
+    built = build(model)
+    system = GoalSystem(len(built.P0), built.groups, fixed=built.fixed)
+    P = ProjectiveSolver(system).solve(built.P0, StopRule(move_tol=0.0, max_iter=2)).P
+    faces = [tuple(f) for f in model.faces]
+    planarity(P, faces, face_groups(faces))
+    for Q in (P, P + np.where(np.arange(len(P))[:, None] >= built.n3, 1.0, 0.0)):  # and every pattern point out
+        out = np.flatnonzero(~fast_check(built, Q)).tolist()
+        outside_distance(built, Q, out)
+        exact_violations(built, Q, concave_pieces(built))
+        tangled_faces(built, Q)
+        residuals(built, Q, exact_boundary=True)
+
+
 def form_find(model: FormModel, solver: str = "projective", planarity_tol: float = 0.5e-3,
               move_tol: float = 1e-5, energy_rtol: float = 1e-4, max_iter: int | None = None, max_seconds: float | None = None,
               method: str = "lbfgs", memory: int = 8, max_escalations: int = 5,
@@ -107,6 +139,8 @@ def form_find(model: FormModel, solver: str = "projective", planarity_tol: float
         raise FormFindingError(f"solver {solver!r} is not one of {', '.join(SOLVERS)}")
     if stop not in STOPS:
         raise FormFindingError(f"stop {stop!r} is not one of {', '.join(STOPS)}")
+    if max_seconds is not None:
+        warm_kernels(model)  # before the clock: compiling is no part of the budget
     t0 = time.perf_counter()
     built = build(model)
     system = GoalSystem(len(built.P0), built.groups, fixed=built.fixed)
