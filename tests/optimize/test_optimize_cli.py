@@ -91,9 +91,10 @@ def test_show_prints_the_settled_column(tiny_run, capsys):
     assert "deflection_mm settled" in text and "off the settled one by a median" in text
 
 
-def test_a_screened_run_needs_no_refinement(tmp_path, capsys):
+def test_a_screened_run_needs_no_refinement(tmp_path, capsys, db_url, monkeypatch):
     """``--formfind screen``: every candidate's structure.json names its form, the front is of
-    settled forms (nothing to refine), and a run made before modes resumes as fast."""
+    settled forms (nothing to refine, and selecting one does not form-find it again), and a run
+    made before modes resumes as fast."""
     out = tmp_path / "r"
     assert main(["design", "run", "--scene", ARCH, "--pop", "6", "--gen", "1", "--seed", "1", "--workers", "1",
                  "--formfind", "screen", "--out", str(out)]) == 0
@@ -103,6 +104,19 @@ def test_a_screened_run_needs_no_refinement(tmp_path, capsys):
     assert "refined" not in par and not (out / "settled").exists()
     for s in par["solutions"]:
         assert json.loads((Path(s["dir"]) / "structure.json").read_text())["form"] == "settled (screened)"
+    import twin.design.optimize.evaluator as E
+    from twin.stock.inventory import Inventory
+    from twin.stock.synth import synthesize
+
+    with Inventory.open(db_url) as inv:
+        inv.add_pieces(synthesize("arch-60", 0))
+    best = par["solutions"][0]
+    with monkeypatch.context() as m:
+        m.setattr(E, "form_find_graph", lambda *a, **k: pytest.fail("form-found again"))
+        assert main(["design", "select", str(out), best["id"], "--out", str(tmp_path / "sel"), "--db", db_url]) == 0
+    refined = json.loads((tmp_path / "sel" / "structure.json").read_text())
+    assert refined["refined"]["mode"] == "settled" and "support_trend" in refined
+    assert refined["objectives"] == json.loads((Path(best["dir"]) / "structure.json").read_text())["objectives"]
     from twin.design.optimize.archive import Archive
     from twin.design.optimize.cli import _evaluator_from
 

@@ -16,19 +16,6 @@ ROOT = Path(__file__).resolve().parents[2]
 ARCH = str(ROOT / "scenes" / "arch.toml")
 
 
-@pytest.fixture(scope="module")
-def small_run(tmp_path_factory):
-    from twin.design.optimize.driver import RunConfig, pareto, run
-    from twin.design.optimize.evaluator import DesignEvaluator
-
-    out = tmp_path_factory.mktemp("refine") / "arch"
-    ev = DesignEvaluator(ARCH, seed=0, formfind="fast")  # refinement is for fast runs
-    a = run(ev, out, RunConfig(pop=8, gen=2, seed=0), workers=1)
-    front = pareto(a, all_ranks=True)  # every feasible candidate, ranked (refine_front takes any ranked list)
-    assert len(front) >= 2, "a small arch run has feasible candidates"
-    return out, a, ev, front
-
-
 def test_refined_numbers_are_the_settled_evaluation_of_the_genome(small_run, tmp_path):
     from twin.design.optimize.evaluator import DesignEvaluator
 

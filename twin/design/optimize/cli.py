@@ -222,13 +222,14 @@ def _cmd_select(args) -> int:
     write_json_atomic(tmp / "selection.json", {"run": str(out), "id": args.id, "objectives": sol["objectives"],
                                                "constraints": sol["constraints"], "feasible": sol["feasible"],
                                                "pieces": piece_ids})
-    # the refinement step: the chosen candidate on its settled form (the front's refinement's
-    # where it has one, else form-found again), evaluated with the panel check and support trend
+    # the refinement step: the chosen candidate on its settled form (the run's where it has one:
+    # the front's refinement, a screened candidate's own; else form-found again), evaluated with
+    # the panel check and support trend
     from twin.design.optimize.evaluator import refine_solution
     from twin.design.optimize.refine import settled_of
 
     conf = a.get_meta("evaluator")
-    refine_solution(tmp, conf["scene_path"], conf.get("stock"), conf.get("seed", 0), **settled_of(a, args.id))
+    refine_solution(tmp, conf["scene_path"], conf.get("stock"), conf.get("seed", 0), **settled_of(a, args.id, src))
     reserved = 0
     if args.db_given or Path(args.db).exists():
         from twin.stock.inventory import Inventory

@@ -3,7 +3,8 @@ report, and the selection of the best canopy solution (its pieces reserved).
 
 Sizes: population 8 × 3 generations per scene (``--quick``: the canopy only, 4 × 1); the
 front's best :data:`REFINE_TOP` are evaluated again on their settled form
-(:func:`twin.design.optimize.refine.refine_front`).
+(:func:`twin.design.optimize.refine.refine_front`; nothing to do in the default screened
+run, whose near-feasible candidates were evaluated on their settled form already).
 Writes ``OUT/optimise/<scene>/`` (archive, pareto.json, report.html, solutions/) and
 ``OUT/optimise/selection/``; later stages find ``ctx.state["selection"]["dir"]``.
 """
@@ -72,12 +73,13 @@ def run(ctx) -> None:
         if sel.exists():
             shutil.rmtree(sel)
         shutil.copytree(src, sel)
-        # the refinement step: the selection on its settled form (the front's refinement's
-        # where it has one, else form-found again) before it is fabricated
+        # the refinement step: the selection on its settled form (the run's where it has one:
+        # the front's refinement, a screened candidate's own; else form-found again) before it
+        # is fabricated
         from twin.design.optimize.evaluator import refine_solution
         from twin.design.optimize.refine import settled_of
 
-        refined = refine_solution(sel, str(root / f"{name}.toml"), seed=ctx.seed, **settled_of(a, sid))
+        refined = refine_solution(sel, str(root / f"{name}.toml"), seed=ctx.seed, **settled_of(a, sid, src))
         ctx.log(f"optimise: selection {sid} refined ({refined['refined']['mode']} form): deflection "
                 f"{refined['objectives']['deflection_mm']:.1f} mm, feasible {refined['feasible']}")
         layout = json.loads((sel / "layout.json").read_text())

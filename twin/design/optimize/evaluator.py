@@ -34,7 +34,8 @@ from twin.records.design import GroupingParams
 _NO_SPLITS = GroupingParams(split_at=())
 
 __all__ = ["DesignEvaluator", "supports_of", "inputs_for", "form_and_evaluate", "refine_solution", "write_json_fast",
-           "write_candidate_files", "design_key", "FORMFIND_MODES", "EVALUATION_MODES", "SCREEN_MARGIN", "REFINE_SECONDS"]
+           "write_candidate_files", "design_key", "FORMFIND_MODES", "EVALUATION_MODES", "SCREEN_MARGIN", "SETTLED_SCREENED",
+           "REFINE_SECONDS"]
 
 #: per process: (scene path, stock, seed) → (DesignInputs, deflection limit)
 _CACHE: dict[tuple, tuple] = {}
@@ -105,6 +106,8 @@ EVALUATION_MODES = ("fast", "settled", "screen")
 #: off the settled one's both ways (BENCHMARKS.md "Loop fidelity"), so the margin reaches
 #: into the fast-infeasible candidates too.
 SCREEN_MARGIN = 0.5
+#: a screened candidate's ``structure.json`` ``"form"`` when its files are of its settled form
+SETTLED_SCREENED = "settled (screened)"
 
 
 @dataclass
@@ -176,7 +179,7 @@ class DesignEvaluator:
             ff, ev = self._evaluate(inp, limit, layout, graph, "settled" if self.formfind == "settled" else "fast")
             if self.formfind == "screen" and max(ev["constraints"].values(), default=0.0) <= SCREEN_MARGIN:
                 ff, ev = self._evaluate(inp, limit, layout, graph, "settled")
-                ev["form"] = "settled (screened)"
+                ev["form"] = SETTLED_SCREENED
             elif self.formfind == "screen":
                 ev["form"] = "fast (screened out)"
         except Exception as exc:  # recorded for the design's repeats, then handled as any failure
@@ -314,16 +317,18 @@ def refine_solution(sol_dir: Path, scene_path: str, stock: str | None = None, se
     :func:`twin.design.metrics.support_trend`), rewriting its ``formfound.json``/``.obj`` and
     ``structure.json`` (each via a temporary file and rename).  Returns the new evaluation.
 
-    The settled form is taken from ``settled`` when that holds one of the same design
-    (:func:`~.refine.refine_front`'s ``RUN/settled/<id>/``, found by
-    :func:`~.refine.settled_of`: the same ``meshgraph.json``) that no clock stopped: it took
+    The settled form is taken from ``settled`` when that holds one of the same design (the
+    run's settled form of it, found by :func:`~.refine.settled_of`: a fast run's
+    :func:`~.refine.refine_front` ``RUN/settled/<id>/``, a screened or settled run's
+    ``RUN/solutions/<id>/``; the same ``meshgraph.json``) that no clock stopped: it took
     less than ``budget`` (the wall-clock budget it was form-found with; ``None``: none) and
     than ``max_seconds``.  Else the candidate is form-found again in the settled mode (the
     same iteration cap, :data:`FORMFIND_MODES`, ``max_seconds`` of wall clock).  Either way
     the numbers are the same: form-finding is deterministic without a clock, and the
     evaluation runs on the form alone.  Taking it halves the step (CPU, median of a tiny
-    run's refined solutions: canopy 0.80 → 0.40 s, arch 0.22 → 0.13 s; what is left is the
-    inputs, the evaluation with its panel check, and the writes).  A settled form-finding or
+    run's refined solutions: canopy 0.80 → 0.40 s, arch 0.22 → 0.13 s; a screened run's
+    settled candidates: canopy 0.80-1.06 → 0.42-0.59 s, arch 0.12-0.20 → 0.09-0.14 s; what is
+    left is the inputs, the evaluation with its panel check, and the writes).  A settled form-finding or
     evaluation that fails keeps the loop's form and says why (``structure.json``'s ``refined``).
     """
     from twin.design.cli import DesignInputs

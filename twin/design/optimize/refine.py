@@ -14,18 +14,21 @@ evaluation.  The archive's meta ``refined`` keeps, per solution id, ``{"objectiv
 beside the loop's numbers (``"settled"`` per solution) together with :func:`fidelity`, which
 says how far the fast numbers were off.  The search itself, and the front's membership and
 order, stay the loop's.  Selecting a refined solution (``twin design select``, the demo) takes
-its settled form from there instead of form-finding it again (:func:`settled_of`,
-:func:`~.evaluator.refine_solution`).
+its settled form from there instead of form-finding it again, and so does selecting a
+screened or settled run's candidate from its own files where those are of its settled form
+(:func:`settled_of`, :func:`~.evaluator.refine_solution`).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import json
 from pathlib import Path
 
 import numpy as np
 
 from twin.design.optimize.archive import Archive, Candidate, solution_id
+from twin.design.optimize.evaluator import SETTLED_SCREENED
 
 __all__ = ["refine_front", "refines", "settled_of", "fidelity", "DEFAULT_TOP"]
 
@@ -77,15 +80,31 @@ def refine_front(run: Path, archive: Archive, evaluator, ranked: list[Candidate]
     return refined
 
 
-def settled_of(archive: Archive, sid: str) -> dict:
+def settled_of(archive: Archive, sid: str, sol_dir: Path | None = None) -> dict:
     """:func:`~.evaluator.refine_solution`'s keywords to take solution ``sid``'s settled form
-    from :func:`refine_front`'s directory instead of form-finding it again: ``{"settled": dir,
-    "budget": the run's form-finding budget (s) or None}``; ``{}`` when the run has no settled
-    evaluation of it (not refined, its refinement failed, or a screened/settled run)."""
+    from the run instead of form-finding it again: ``{"settled": dir, "budget": the run's
+    form-finding budget (s) or None}``.  ``dir`` is :func:`refine_front`'s
+    ``RUN/settled/<id>/`` where it refined ``sid`` (a fast run), else ``sol_dir`` (the
+    candidate's own files, ``RUN/solutions/<id>/``) where those are of its settled form: a
+    screened run's candidate whose ``structure.json`` ``"form"`` is
+    :data:`~.evaluator.SETTLED_SCREENED`, any candidate of a settled run.  ``{}`` when the run
+    has no settled form of it (not refined, its refinement failed, screened out, no ``sol_dir``)."""
+    conf = archive.get_meta("evaluator", {}) or {}
     d = ((archive.get_meta("refined", {}) or {}).get(sid) or {}).get("dir")
-    if not d:
-        return {}
-    return {"settled": Path(d), "budget": (archive.get_meta("evaluator", {}) or {}).get("formfind_seconds")}
+    if not d and sol_dir is not None and _stored_form_settled(Path(sol_dir), conf.get("formfind", "fast")):
+        d = sol_dir
+    return {"settled": Path(d), "budget": conf.get("formfind_seconds")} if d else {}
+
+
+def _stored_form_settled(sol_dir: Path, formfind: str) -> bool:
+    """Whether a candidate's files in ``sol_dir``, of a run in evaluation mode ``formfind``
+    (:data:`~.evaluator.EVALUATION_MODES`), are of its settled form."""
+    if formfind != "screen":
+        return formfind == "settled"
+    try:
+        return json.loads((sol_dir / "structure.json").read_text()).get("form") == SETTLED_SCREENED
+    except (OSError, ValueError):  # gone or unreadable: not known to be settled
+        return False
 
 
 def fidelity(solutions: list[dict]) -> dict:
