@@ -7,8 +7,10 @@ corrugation count plus 0-3, the grouping runs with ``max_lanes=1`` (a flank is o
 so only branching takes narrower sheets; grouping seed = stock seed), and every layout
 with a branch transition is form-found fast and settled.  Prints one row per case and a
 summary per scene: layouts, those with transitions (and how many transitions), converged
-fast / settled, the largest settled fold error and mountain/valley violation count, and
-for each failure its tangled faces and boundary violations.
+fast / settled, the largest settled fold error and mountain/valley violation count, the
+fans' folds (:func:`fan_errors`: how many end more than 30 deg off the bend the mesh graph
+gave them, how many bent the other way, the largest error), and for each failure its
+tangled faces and boundary violations.
 """
 
 from __future__ import annotations
@@ -18,6 +20,27 @@ import json
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+
+
+def fan_errors(graph, res) -> list[tuple[float, float]]:
+    """``(assigned, reached)`` signed bend (deg, + mountain) of every fan fold of ``graph``
+    (the diagonal folds of a branch transition's fan: the folds that end on a joint's vertex,
+    which no staggering fold does), reached in the form-found ``res``
+    (:func:`twin.design.meshgraph.fold_bends` of its relaxed vertices)."""
+    from dataclasses import replace
+
+    import numpy as np
+
+    from twin.design.formfind.bridge import model_from_graph
+    from twin.design.meshgraph import fold_bends
+
+    on_joint = {v for e in graph.neighbour_edges if e.kind == "joint" for v in (*e.a, *e.b)}
+    fan = [k for k, fe in enumerate(graph.fold_edges) if fe.v0 in on_joint or fe.v1 in on_joint]
+    _, info = model_from_graph(graph, None)
+    P = np.asarray(res.vertices)[np.asarray(info["vertex_of"])]
+    reached = np.degrees(fold_bends(replace(graph, vertices_3d=tuple(map(tuple, P.tolist())))))
+    return [(float(np.degrees(graph.fold_edges[k].target_angle)) * (1 if graph.fold_edges[k].kind == "mountain" else -1),
+             float(reached[k])) for k in fan]
 
 
 def sweep(seeds: range) -> list[dict]:
@@ -48,10 +71,14 @@ def sweep(seeds: range) -> list[dict]:
                             row[mode] = {"converged": False, "error": str(exc)[:120]}
                             continue
                         r = ff.residuals
+                        fan = fan_errors(graph, res)
                         row[mode] = {"converged": ff.converged, "iterations": res.iterations,
                                      "mv": r["mountain_valley_violations"],
                                      "fold_error_deg": round(r["max_fold_angle_error_deg"], 1),
-                                     "violations": r["boundary_violations"], "tangled": r["tangled_faces"]}
+                                     "violations": r["boundary_violations"], "tangled": r["tangled_faces"],
+                                     "fan_folds": len(fan), "fan_off30": sum(abs(b - a) > 30 for a, b in fan),
+                                     "fan_flipped": sum(abs(a) >= 10 and a * b < 0 for a, b in fan),
+                                     "fan_error_deg": round(max((abs(b - a) for a, b in fan), default=0.0), 1)}
                 print(json.dumps(row), flush=True)
                 rows.append(row)
     return rows
@@ -69,6 +96,12 @@ def summary(rows: list[dict]) -> None:
         print(f"{scene}: {len(lay)} layouts, {len(tr)} with transitions ({sum(r['transitions'] for r in tr)}), "
               f"converged fast {fast}, settled {settled}; settled fold error max {max(fe, default=0):.0f} deg, "
               f"m/v violations max {max(mv, default=0)}")
+        for mode in ("fast", "settled"):
+            fans = [r[mode] for r in tr if "fan_folds" in r[mode]]
+            print(f"   {mode} fan folds {sum(f['fan_folds'] for f in fans)}: "
+                  f"{sum(f['fan_off30'] for f in fans)} more than 30 deg off, "
+                  f"{sum(f['fan_flipped'] for f in fans)} of 10 deg or more bent the other way, "
+                  f"largest error {max((f['fan_error_deg'] for f in fans), default=0):.0f} deg")
         for r in tr:
             for mode in ("fast", "settled"):
                 if not r[mode]["converged"]:
