@@ -114,3 +114,23 @@ def test_the_fast_stop_waits_for_untangled_patterns(monkeypatch):
     monkeypatch.setattr(S, "tangled_faces", lambda built, P: real(built, P)[:0])
     without = tangled_counts()
     assert any(conv and t > 0 for conv, t in without)
+
+
+def test_sheet_areas_against_shapely_and_under_scaling():
+    """`sheet_areas` of planar faces is their polygon area (shapely, in each face's plane for
+    the patterns); scaling every point by s scales both by s^2, and the two ratios the
+    residuals report follow: 1 at the start, s^2 when the whole shell shrinks by s."""
+    from twin.design.formfind.residuals import residuals, sheet_areas
+
+    r = _solved()
+    b = r.built
+    a3, ap = sheet_areas(b, b.P0)
+    ref = sum(Polygon(b.P0[list(f), :2]).area for f in b.face_pat)  # patterns lie at z = 0
+    assert ap == np.float64(ap) and abs(ap - ref) <= 1e-12 * ref
+    s = 0.7
+    a3s, aps = sheet_areas(b, s * b.P0)
+    assert abs(a3s - s * s * a3) <= 1e-12 * a3 and abs(aps - s * s * ap) <= 1e-12 * ap
+    assert residuals(b, b.P0)["shell_area_ratio"] == 1.0 and residuals(b, b.P0)["usage_ratio"] == 1.0
+    shrunk = residuals(b, s * b.P0)
+    assert abs(shrunk["shell_area_ratio"] - s * s) < 1e-12 and abs(shrunk["usage_ratio"] - s * s) < 1e-12
+

@@ -70,6 +70,8 @@ def test_planar_patch_stays_planar():
     assert r.residuals["max_planarity_mm"] < 1e-9
     np.testing.assert_allclose(r.vertices, m.vertices, atol=1e-9)  # nothing had to move
     assert r.residuals["boundary_violations"] == 0
+    # nothing to give up: the shell and its cut patterns keep their area
+    assert abs(r.residuals["shell_area_ratio"] - 1.0) < 1e-9 and abs(r.residuals["usage_ratio"] - 1.0) < 1e-9
 
 
 def test_perturbed_patch_returns_to_the_plane():

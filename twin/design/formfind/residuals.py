@@ -20,7 +20,14 @@ All lengths reported in mm (keys end in ``_mm``), angles in degrees (``_deg``):
   placement's orientation (two edges cross, or it turned over, :func:`tangled_faces`): no
   sheet can be cut to it, and the shell FE cannot mesh it.  Planarity, isometry and the
   outline can all hold while a face's pattern is tangled (the fast stop test used to stop
-  on such forms: ~5 % of a canopy loop's candidates).
+  on such forms: ~5 % of a canopy loop's candidates);
+- ``shell_area_ratio``: the form's 3D sheet area over the placement's (the mesh graph's
+  vertices on the target): how much of the designed shell the form keeps.  The pull to the
+  target measures distance along the normal only, so a shell that contracts along the
+  surface (a cantilever's free edges moving in, the support vertices sliding along their
+  line) is still "on target"; this says how much it gave up;
+- ``usage_ratio``: the cut patterns' area over the placed pieces' (the inscribed quads as
+  grouped), the paper's object usage (dimensionless, both).
 """
 
 from __future__ import annotations
@@ -349,6 +356,20 @@ def exact_violations(built: Built, P: np.ndarray, pieces=None) -> list[int]:
     return [pc for pc, cut in zip(pieces, _cut_polygons(built, P, pieces)) if not outlines[pc][2].contains(cut)]
 
 
+def sheet_areas(built: Built, P: np.ndarray) -> tuple[float, float]:
+    """Total area (m²) of the 3D faces and of their flat patterns at points ``P`` (N, 3):
+    the norms of the faces' Newell vector areas (the area of a planar face; of a warped one,
+    its projection on the best plane)."""
+    out = []
+    for faces in (built.model.faces, built.face_pat):
+        by_k: dict[int, list] = {}
+        for f in faces:
+            by_k.setdefault(len(f), []).append(f)
+        out.append(float(sum(np.linalg.norm(vector_areas(P[np.asarray(fs, dtype=np.int64)]), axis=-1).sum()
+                             for fs in by_k.values())))
+    return out[0], out[1]
+
+
 def residuals(built: Built, P: np.ndarray, exact_boundary: bool = True) -> dict:
     """All residuals of points ``P`` (N, 3) for ``built`` (see the module docstring)."""
 
@@ -391,6 +412,8 @@ def residuals(built: Built, P: np.ndarray, exact_boundary: bool = True) -> dict:
             if f.sign != 0 and t * f.sign < -1e-9:
                 mv += 1
     anchors = built.fixed
+    a3, ap = sheet_areas(built, P)
+    a30, ap0 = sheet_areas(built, built.P0)
     return {
         "max_planarity_mm": float(pl.max() * 1e3) if len(pl) else 0.0,
         "max_target_distance_mm": float(td.max() * 1e3) if td is not None else 0.0,
@@ -403,5 +426,7 @@ def residuals(built: Built, P: np.ndarray, exact_boundary: bool = True) -> dict:
         "max_anchor_error_mm": float(np.abs(P[anchors] - built.P0[anchors]).max() * 1e3) if len(anchors) else 0.0,
         "tangled_faces": int(tangled_faces(built, P).size),
         "max_joint_bend_deg": float(np.degrees(jb.max())) if (jb := joint_bends(built, P)).size else 0.0,
+        "shell_area_ratio": a3 / a30 if a30 > 0 else 1.0,
+        "usage_ratio": ap / ap0 if ap0 > 0 else 1.0,
         "violating_pieces": viol,
     }
