@@ -113,8 +113,12 @@ def evaluate(scene: DesignScene, stock: Mapping[str, Piece], layout: Layout, for
     n_bolts = int(np.ceil(joint_len * BOLTS_PER_JOINT_M))
     fab = metrics.fabrication(used, stock, n_folds=n_folds, n_manual_folds=n_manual, n_holes=2 * n_bolts, n_bolts=n_bolts)
     res = ff.residuals
+    # distance along the normal, and how much of the placed shell the form kept (a shell that
+    # contracts along its target stays near it: BENCHMARKS.md "how much of the shell the form keeps")
     sim = {"mean_m": res.get("mean_target_distance_mm", float("nan")) / 1e3,
-           "max_m": res.get("max_target_distance_mm", float("nan")) / 1e3}
+           "max_m": res.get("max_target_distance_mm", float("nan")) / 1e3,
+           "shell_area_ratio": res.get("shell_area_ratio", float("nan")),
+           "usage_ratio": res.get("usage_ratio", float("nan"))}
     lim, rule = limit or deflection_limit(scene)
     objectives = {
         "deflection_mm": st["line_deflection_m"] * 1e3,
