@@ -42,9 +42,9 @@ def test_the_warm_up_runs_before_the_budget_starts(monkeypatch):
 def test_the_warm_up_changes_no_result(monkeypatch):
     """The throwaway solve has its own goals and closest-point history: a solve after it gives
     the same points as one in a process where it never ran."""
-    monkeypatch.setattr(solve, "_WARM", set())
+    monkeypatch.setattr(solve, "_WARM", {})
     solve.warm_kernels(_model())
-    assert {"isometry", "planarity", "residuals"} <= solve._WARM
+    assert solve._WARM["done"]
     a = solve.form_find(_model(), max_seconds=60.0)
     b = solve.form_find(_model())
     assert a.iterations == b.iterations and (a.P == b.P).all()

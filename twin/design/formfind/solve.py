@@ -78,13 +78,15 @@ FAST_LINE_SEARCH = (1.0 / 16.0, True)
 FAST_STALL = (8, 0.8)
 
 
-#: the goal types whose compiled kernels this process has run (:func:`warm_kernels`)
-_WARM: set[str] = set()
+#: whether this process has run the compiled kernels (:func:`warm_kernels`)
+_WARM: dict[str, bool] = {}
 
 
 def warm_kernels(model: FormModel) -> None:
-    """Run ``model``'s goals, solver steps and residual tests once, untimed, when a process
-    first form-finds a model with these goal types under a wall-clock budget.
+    """Run ``model``'s goals, solver steps and residual tests once, untimed, the first time a
+    process form-finds under a wall-clock budget (the models the mesh graph bridge makes all
+    have the same goal types, so the same kernels; checking each model's would cost a build,
+    ~4 ms, per budgeted solve).
 
     numba compiles the kernels (:mod:`.kernels`) on first use, or loads them from its cache:
     7.5-13 s CPU on a fresh clone, ~2 s with the cache written (BENCHMARKS.md "Form-finding").
@@ -94,13 +96,10 @@ def warm_kernels(model: FormModel) -> None:
     (:func:`.model.build`), so no later result depends on it."""
     from twin.design.formfind.goals import jit
 
-    if jit() is None:
+    if _WARM.get("done") or jit() is None:
         return
+    _WARM["done"] = True
     built = build(model)
-    names = {g.name for g in built.groups} | {"residuals"}
-    if names <= _WARM:
-        return
-    _WARM.update(names)
     system = GoalSystem(len(built.P0), built.groups, fixed=built.fixed)
     P = ProjectiveSolver(system).solve(built.P0, StopRule(move_tol=0.0, max_iter=2)).P
     faces = [tuple(f) for f in model.faces]
