@@ -232,7 +232,7 @@ def main() -> None:
     dr_cap = 10.0 if args.quick else 60.0
     comp = compile_seconds()
     m = corrugated_strips(Sphere(4.0), b_range=(-0.3, 0.3), seed=0, noise=0.01, slack=(0.5, 1.5))
-    form_find(m, max_iter=3)  # warm-up: load the compiled kernels before anything is timed
+    form_find(m, max_iter=3, max_seconds=60.0)  # warm-up (with warm_kernels): load the compiled kernels before anything is timed
     results = [run_case("synthetic corrugated sphere strips (320 faces)", m, dr_cap)]
     e2e = None
     try:
