@@ -303,6 +303,20 @@ def build_mesh_graph(layout: Layout, scene: DesignScene, outlines: dict[str, tup
             faces, face_piece, face_strip, fold_rows, diagonals = _split_faces(faces, face_piece, face_strip,
                                                                               fold_rows, fans)
 
+    if layout.params.twist_fold > 0:  # warped faces fold along a diagonal (after the fans, not in them)
+        V3 = np.asarray(V3, float)
+        fanned = {f + k for p_, t_, f in diagonals for k in (0, 1)}
+        twists = {fi: _twist(face, np.asarray(v2, float), V3, np.asarray(v_tau, float))
+                  for fi, face in enumerate(faces)
+                  if fi not in fanned and _warp(V3[list(face)]) > layout.params.twist_fold}
+        twists = {fi: parts for fi, parts in twists.items() if parts is not None}
+        if twists:
+            keep = [fi + sum(len(twists.get(j, [0])) - 1 for j in range(fi)) for fi in range(len(faces))]
+            diagonals = [(p_, t_, keep[f]) for p_, t_, f in diagonals]  # fan parts are never split
+            faces, face_piece, face_strip, fold_rows, more = _split_faces(faces, face_piece, face_strip, fold_rows,
+                                                                         twists)
+            diagonals = diagonals + more
+
     folds: list[FoldEdge] = []
     if fold_rows:
         fa = np.array([np.interp(r[4], stations[r[3]], a_grid) for r in fold_rows])
@@ -371,6 +385,35 @@ def build_mesh_graph(layout: Layout, scene: DesignScene, outlines: dict[str, tup
             replace(fe, kind="mountain" if b >= 0 else "valley", target_angle=float(abs(b)))
             for fe, b in zip(g.fold_edges[len(folds):], th)))
     return g
+
+
+def _warp(X: np.ndarray) -> float:
+    """Largest distance (m) of the points ``X`` (k, 3) from their least-squares plane."""
+    C = X - X.mean(axis=0)
+    return float(np.abs(C @ np.linalg.svd(C)[2][-1]).max()) if len(X) > 3 else 0.0
+
+
+def _twist(face: tuple, v2: np.ndarray, V3: np.ndarray, v_tau: np.ndarray) -> list[tuple] | None:
+    """A warped face's two parts along its shorter 3D diagonal, the part with the lower end
+    edge (smaller stations ``v_tau``) first and the other starting at a diagonal end (what
+    :func:`_split_faces` expects), or ``None`` where the face has not four corners (in its
+    piece-frame outline ``v2`` (V, 2): collinear side vertices are no corners)."""
+    k = len(face)
+    P = v2[list(face)]
+    u, w = P - np.roll(P, 1, axis=0), np.roll(P, -1, axis=0) - P
+    turn = np.abs(u[:, 0] * w[:, 1] - u[:, 1] * w[:, 0])
+    c = np.flatnonzero(turn > 1e-9 * np.linalg.norm(u, axis=1) * np.linalg.norm(w, axis=1)).tolist()
+    if len(c) != 4:
+        return None
+    low = min(range(4), key=lambda i: v_tau[face[c[i]]] + v_tau[face[c[(i + 1) % 4]]])
+    ca, cb, cc, cd = (c[(low + i) % 4] for i in range(4))  # ca-cb the lower end edge, cc-cd the upper
+
+    def path(i, j):  # face vertices from corner index i to j, going forward
+        return [face[(i + t) % k] for t in range((j - i) % k + 1)]
+
+    if np.linalg.norm(V3[face[ca]] - V3[face[cc]]) <= np.linalg.norm(V3[face[cb]] - V3[face[cd]]):
+        return [tuple(path(ca, cc)), tuple(path(cc, ca))]
+    return [tuple(path(cd, cb)), tuple(path(cb, cd))]
 
 
 def _fan(face: tuple, chain: list[int], side: int, at_end: bool, v_seam, v_own, v_tau) -> list[tuple]:

@@ -233,6 +233,13 @@ class GroupingParams(Record):
             corrugations splits two corrugations by lane count and form-finds, and without
             lanes (``max_lanes=1``) at 6 corrugations two by branch count (tests).  ``()``:
             no splits.
+        twist_fold: a face whose placement is warped by more than this (m: its largest
+            vertex distance from its least-squares plane) gets a diagonal fold in the mesh
+            graph, two planar parts along its shorter diagonal (:mod:`twin.design.meshgraph`);
+            0 (default): none.  Where the depth changes along the span the placed flanks
+            twist, and fold lines across them cannot take a twist: the canopy's form gave up
+            a third of its shell to flatten such faces (BENCHMARKS.md "how much of the shell
+            the form keeps"), and keeps 0.93 of it with every face folded so.
     """
 
     SCHEMA = "twin.grouping_params/1"
@@ -268,6 +275,7 @@ class GroupingParams(Record):
     complete: bool = True
     complete_nodes: int = 0
     split_at: tuple[float, ...] = (0.25, 0.5, 0.75)
+    twist_fold: float = 0.0
 
 
 @dataclass(frozen=True)
