@@ -50,6 +50,12 @@ From a :class:`Layout` (the grouping's matrix) and its scene:
   and target angle are the bend the placement gives it (:func:`fold_bends`); the grouping
   keeps staggering fold lines out of that face for ``StripSpec.transition_length`` so that it
   ramps gently;
+* with ``GroupingParams.twist_fold`` > 0, a face whose placement is warped by more than that
+  (the flank's twist where the depth changes along the span) is cut along its shorter 3D
+  diagonal into two parts with a fold between them (:func:`_twist`, the fans'
+  :func:`_split_faces`; its kind and target the bend the placement gives it): what lets
+  the canopy's form keep its shell instead of shrinking its faces flat (BENCHMARKS.md
+  "how much of the shell the form keeps");
 * anchors are the vertices on supported surface edges.
 """
 
