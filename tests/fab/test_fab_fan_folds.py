@@ -425,3 +425,46 @@ def test_plan_with_a_relief_round_trips_through_json(case):
 
     _, pp = case
     assert PiecePlan.from_dict(json.loads(json.dumps(pp.to_dict()))) == pp and pp.reliefs
+
+
+# Twist folds (GroupingParams.twist_fold): each of two faces side by side folded along a diagonal, corner to
+# corner; the diagonals end at the two ends of the staggering fold between the faces (a Z), so that fold runs
+# from one fan apex to another.  0.6 x 0.3 m, 0.5 mm aluminium; faces A1 A2 | B1 B2 across the diagonals.
+Z_CUT = ((0.0, 0.0), (0.6, 0.0), (0.6, 0.3), (0.0, 0.3))
+Z_FOLDS = ((((0.3, 0.0), (0.0, 0.3)), "mountain", 10.0, "A1", "A2"),
+           (((0.3, 0.0), (0.3, 0.3)), "valley", 18.0, "A2", "B1"),
+           (((0.3, 0.3), (0.6, 0.0)), "mountain", 15.0, "B1", "B2"))
+Z_HOLES = {"A1": (0.09, 0.09), "A2": (0.2, 0.2), "B1": (0.4, 0.1), "B2": (0.51, 0.21)}
+
+
+def test_staggering_fold_between_two_twist_folds_fans():
+    """Each end of the staggering fold is an apex with a relief (refused before: the fold was cut
+    back at one notch and then read as swallowed by the other); it starts on both notches.  The
+    mountains first (the rule), so the valley fold's panels beside both apexes hang onto the die: manual,
+    naming both.  Bent with each fold's real bend from the corrected pattern, every face's hole lands on
+    the design's sharp-folded one (the bend allowances compose across both fans)."""
+    folds = [(line, kind, math.radians(a)) for line, kind, a, *_ in Z_FOLDS]
+    pp = plan_piece("Z1", "aluminium", 0.0005, Z_CUT, folds, drill=list(Z_HOLES.values()))
+    assert [math.dist(r[:2], q) < 1e-4 for r, q in zip(pp.reliefs, ((0.3, 0.0), (0.3, 0.3)))] == [True, True]
+    by = _by_angle(pp)
+    for r in pp.reliefs:
+        assert min(math.dist(q, r[:2]) for q in by[18].line) == pytest.approx(notch_radius(r[2]), abs=1e-3)
+    assert [round(math.degrees(f.target_angle_rad)) for f in pp.folds] == [10, 15, 18]
+    assert by[10].robot_ok and by[15].robot_ok and not by[18].robot_ok
+    assert by[18].manual_reason.count("at the fan apex") == 2 and "(300, 0) mm" in by[18].manual_reason
+    moved = dict(zip(Z_HOLES, pp.drill))
+    sharp = {"A1": (np.eye(3), np.zeros(3))}
+    bent = {"A1": (np.eye(3), np.r_[np.array(Z_HOLES["A1"]) - np.array(moved["A1"]), 0.0])}
+    for (a, b), kind, ang, f1, f2 in Z_FOLDS:
+        f = by[round(ang)]
+        sigma = 1.0 if kind == "valley" else -1.0
+        for maps, line, hole, real in ((sharp, (a, b), Z_HOLES[f2], False), (bent, f.line, moved[f2], True)):
+            p, q = (np.array(x) for x in line)
+            e = (q - p) / np.linalg.norm(q - p)
+            n = np.array([-e[1], e[0]]) * (1 if (np.array(hole) - p) @ np.array([-e[1], e[0]]) > 0 else -1)
+            extra = (bend_allowance(f.target_angle_rad, f.inside_radius_m, 0.0005, f.k_factor),
+                     f.inside_radius_m + 0.00025) if real else ()
+            maps[f2] = _compose(maps[f1], _rigid_hinge(p, e, n, f.target_angle_rad, sigma, *extra))
+        assert -f.flat_correction_m > 1e-6
+    for k in Z_HOLES:
+        assert np.allclose(_apply(bent[k], moved[k]), _apply(sharp[k], Z_HOLES[k]), atol=1e-9, rtol=0), k

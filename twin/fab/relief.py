@@ -1,9 +1,12 @@
 """Fans of fold lines meeting on the outline: the relief hole at the apex, and the die's clearance.
 
 A branch transition splits a face into a fan: two or more fold lines end at one point P on the
-piece's outline (the apex; piece frame, m).  P is on the outline, so the panels around it form
-an open chain: every fold of the fan bends on its own (no closure condition as at an interior
-vertex), and the flat-pattern correction of :mod:`twin.fab.flat` composes exactly, fold by fold.
+piece's outline (the apex; piece frame, m); so do a twist fold (a warped face's diagonal, corner
+to corner) and the staggering fold ending at that corner, and a staggering fold between two twist
+folds' corners ends at two apexes (it starts on both notches, its clearance checked at each).
+P is on the outline, so the panels around it form an open chain: every fold of the fan bends on
+its own (no closure condition as at an interior vertex), and the flat-pattern correction of
+:mod:`twin.fab.flat` composes exactly, fold by fold.
 What does not work is the sheet at P itself:
 
 * **Bend zones overlap at the apex.**  A fold bends the strip ``|s| <= BA / 2`` about its line
@@ -155,7 +158,7 @@ def cut_reliefs(cut: Sequence[Pt], lines: Sequence[tuple[Pt, Pt]], reliefs: Sequ
                 piece: str = "?") -> tuple[list[Pt], list[tuple[Pt, Pt]]]:
     """``(cut, lines)`` with a hole of diameter ``d`` cut at each ``(apex, d)`` of ``reliefs``
     (the outline goes round it: a half-round notch, :func:`notch_radius`) and every fold line that ends at an
-    apex starting on the notch instead (its other end kept, its direction kept).
+    apex starting on the notch instead (its direction kept; a line between two apexes on both notches).
 
     Raises:
         FabricationError: a relief that cuts the piece in two or swallows a fold line.
@@ -174,21 +177,24 @@ def cut_reliefs(cut: Sequence[Pt], lines: Sequence[tuple[Pt, Pt]], reliefs: Sequ
     out = []
     for k, line in enumerate(lines):
         a, b = _ends(line)
-        hit = [(p, d) for p, d in reliefs if min(math.dist(p, a), math.dist(p, b)) <= _SHARED]
-        if not hit:
+        at = [next(((p, d) for p, d in reliefs if math.dist(p, e) <= _SHARED), None) for e in (a, b)]
+        if at == [None, None]:
             out.append((a, b))
             continue
-        apex, d = hit[0]
         inter = poly.intersection(LineString([a, b]))
         segs = [g for g in getattr(inter, "geoms", [inter]) if g.geom_type == "LineString" and g.length > 0]
-        far = b if math.dist(a, apex) <= _SHARED else a
-        seg = min(segs, key=lambda g: g.distance(Point(far))) if segs else None
-        if seg is None or seg.distance(Point(far)) > 1e-9:
+        # the line's stretch in the sheet: the one reaching its free end; between two apexes (a fold
+        # from one fan to another, e.g. a staggering fold between two twist folds' corners) the longest
+        free = [Point(e) for e, r in zip((a, b), at) if r is None]
+        seg = None if not segs else (min(segs, key=lambda g: g.distance(free[0])) if free
+                                     else max(segs, key=lambda g: g.length))
+        if seg is None or (free and seg.distance(free[0]) > 1e-9):
+            apex, d = at[0] or at[1]
             raise FabricationError(f"piece {piece}: fold {k + 1} lies inside the {d * 1e3:.1f} mm relief hole at "
                                    f"its apex ({apex[0] * 1e3:.1f}, {apex[1] * 1e3:.1f}) mm")
-        near = max(seg.coords, key=lambda q: math.dist(q, far))
-        near = (float(near[0]), float(near[1]))
-        out.append((near, far) if far == b else (far, near))
+        qa, qb = sorted(((float(x), float(y)) for x, y in (seg.coords[0], seg.coords[-1])),
+                        key=lambda q: math.dist(q, a))
+        out.append((qa if at[0] else a, qb if at[1] else b))
     return [(float(x), float(y)) for x, y in poly.exterior.coords[:-1]], out
 
 
