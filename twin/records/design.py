@@ -239,10 +239,10 @@ class GroupingParams(Record):
             0 (default): none.  Where the depth changes along the span the placed flanks
             twist, and fold lines across them cannot take a twist: the canopy's form gave up
             a third of its shell to flatten such faces (BENCHMARKS.md "how much of the shell
-            the form keeps"), and keeps 0.93 of it with every face folded so.  Off by default
-            until fabrication plans such pieces (a diagonal ends where the staggering folds
-            do: ``twin fab plan`` refuses the relief hole there) and the loop is measured
-            with it.
+            the form keeps"), and keeps 0.93 of it with every face folded so.  Off by default:
+            it adds folds (canopy at 5 mm: 224 instead of 182, 130 of them manual), and the
+            loop and the twin's rehearsal are not yet measured with it (``twin fab plan``
+            plans such pieces: a relief hole where a diagonal and a staggering fold end).
     """
 
     SCHEMA = "twin.grouping_params/1"
