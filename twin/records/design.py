@@ -241,8 +241,8 @@ class GroupingParams(Record):
             a third of its shell to flatten such faces (BENCHMARKS.md "how much of the shell
             the form keeps"), and keeps 0.93 of it with every face folded so.  Off by default:
             it adds folds (canopy at 5 mm: 224 instead of 182, 130 of them manual), and the
-            loop and the twin's rehearsal are not yet measured with it (``twin fab plan``
-            plans such pieces: a relief hole where a diagonal and a staggering fold end).
+            loop is not yet measured with it (``twin fab plan`` plans such pieces, a relief
+            hole where a diagonal and a staggering fold end, and the twin rehearses them).
     """
 
     SCHEMA = "twin.grouping_params/1"
