@@ -67,3 +67,29 @@ def test_the_canopy_keeps_its_shell_with_twist_folds(canopy):
     assert base.residuals["shell_area_ratio"] < 0.75
     assert rec.residuals["shell_area_ratio"] > 0.9
     assert rec.residuals["mean_target_distance_mm"] < base.residuals["mean_target_distance_mm"]
+
+
+def test_twist_folds_beside_a_branch_transitions_fans():
+    """On a layout with fans (a branch transition), the fans' parts are left as they are and
+    every fold, fan or twist, still lies between the two faces it names."""
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from test_design_branching import NO_LANES, _split_stock
+
+    from twin.design.grouping import group
+    from twin.design.scene import load_scene
+
+    sc = load_scene(ROOT / "scenes" / "arch.toml")
+    pieces = _split_stock()
+    L = group(sc, pieces, None, NO_LANES)
+    outlines = {p.id: p.outline for p in pieces}
+    plain = build_mesh_graph(L, sc, outlines)
+    g = build_mesh_graph(replace(L, params=replace(L.params, twist_fold=1e-9)), sc, outlines)
+    assert len(g.faces) > len(plain.faces)
+    fans = [f for f in plain.faces if len(f) == 3]
+    assert fans and all(f in g.faces for f in fans)  # a fan's triangles are not split again
+    for fe in g.fold_edges:
+        assert {fe.v0, fe.v1} <= set(g.faces[fe.faces[0]]) & set(g.faces[fe.faces[1]])
+    rec, _ = form_find_graph(g, sc, mode="settled", max_iter=3000)
+    assert rec.converged

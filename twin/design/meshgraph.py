@@ -317,8 +317,9 @@ def build_mesh_graph(layout: Layout, scene: DesignScene, outlines: dict[str, tup
                   if fi not in fanned and _warp(V3[list(face)]) > layout.params.twist_fold}
         twists = {fi: parts for fi, parts in twists.items() if parts is not None}
         if twists:
-            keep = [fi + sum(len(twists.get(j, [0])) - 1 for j in range(fi)) for fi in range(len(faces))]
-            diagonals = [(p_, t_, keep[f]) for p_, t_, f in diagonals]  # fan parts are never split
+            extra = np.array([len(twists.get(fi, (0,))) - 1 for fi in range(len(faces))])
+            keep = np.arange(len(faces)) + np.concatenate([[0], np.cumsum(extra)[:-1]])  # old face -> its new index
+            diagonals = [(p_, t_, int(keep[f])) for p_, t_, f in diagonals]  # fan parts are never split
             faces, face_piece, face_strip, fold_rows, more = _split_faces(faces, face_piece, face_strip, fold_rows,
                                                                          twists)
             diagonals = diagonals + more
