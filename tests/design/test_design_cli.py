@@ -133,3 +133,40 @@ def test_the_3d_picture_of_mixed_face_sizes_has_its_own_limits(monkeypatch):
     ax = fig.axes[0]
     for lim, c in zip((ax.get_xlim(), ax.get_ylim(), ax.get_zlim()), (1.0, 0.75, 0.15)):
         assert np.all(np.isfinite(lim)) and abs(0.5 * sum(lim) - c) < 1e-9
+
+
+BAD_PARAMS = [({"max_lanes": -3}, "max_lanes: -3 is invalid (must be >= 1)"),
+              ({"twist_fold": -0.01}, "twist_fold: -0.01 is invalid"),
+              ({"min_length": 0}, "min_length: 0.0 is invalid (must be > 0 m)"),
+              ({"split_at": [0.5, 1.2]}, "split_at: 1.2 is invalid"),
+              ({"depth_scale": float("nan")}, "depth_scale: nan is invalid")]
+
+
+@pytest.mark.parametrize("values, msg", BAD_PARAMS)
+def test_bad_params_file_is_one_line_and_exit_2(tmp_path, capsys, values, msg):
+    """A params file's value outside its range: one line naming the file, the field, the value
+    and what is valid; exit 2; nothing written."""
+    pf = tmp_path / "params.json"
+    pf.write_text(json.dumps(values))
+    out = tmp_path / "out"
+    rc = main(["design", "layout", "--scene", str(ROOT / "scenes" / "arch.toml"), "--params", str(pf),
+               "--out", str(out), "--no-formfind"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and err[0].startswith(f"twin: error: {pf}: ") and msg in err[0]
+    assert not out.exists()
+
+
+def test_params_ranges_accept_the_defaults_and_the_genomes():
+    """Every value the loop's genome decodes to, and the defaults, pass the params check."""
+    import numpy as np
+
+    from twin.design.cli import params_error
+    from twin.design.genome import N_GENES, decode
+    from twin.records import GroupingParams
+    from twin.stock.synth import synthesize
+
+    assert params_error(GroupingParams()) == ""
+    pieces = synthesize("arch-60", 0)
+    rng = np.random.default_rng(0)
+    for x in [np.zeros(N_GENES), np.ones(N_GENES)] + [rng.random(N_GENES) for _ in range(20)]:
+        assert params_error(decode(x, pieces, seed=0)) == ""

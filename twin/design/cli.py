@@ -297,10 +297,37 @@ def _try_formfind(graph, scene, pieces):
     return hook(graph, scene, pieces)  # form-finds now; the returned writer writes the files
 
 
+#: the grouping parameters a params file may not set outside these ranges: (name, lowest,
+#: lowest allowed too, what is valid); the rest are weights, tie-breaks and switches
+_PARAM_RANGES = (("corrugations", 0, True, "0 (the scene's) or more"), ("max_branch", 1, True, ">= 1"),
+                 ("max_lanes", 1, True, ">= 1"), ("max_nodes", 1, True, ">= 1"), ("beam", 1, True, ">= 1"),
+                 ("restarts", 1, True, ">= 1"), ("improve_nodes", 0, True, ">= 0"),
+                 ("complete_nodes", 0, True, ">= 0"), ("depth_scale", 0.0, False, "> 0"),
+                 ("min_length", 0.0, False, "> 0 m"), ("min_fold_gap", 0.0, True, ">= 0 m"),
+                 ("max_trim", 0.0, True, ">= 0 m"), ("width_trim", 0.0, True, ">= 0 m"),
+                 ("twist_fold", 0.0, True, ">= 0 m, 0 for off"), ("width_tol", 0.0, True, ">= 0 m, 0 for the scene's"),
+                 ("length_tol", 0.0, True, ">= 0 m, 0 for the scene's"), ("flank_angle", 0.0, True, ">= 0 rad, 0 for the scene's"))
+
+
+def params_error(params) -> str:
+    """What is wrong with a :class:`~twin.records.GroupingParams` read from a file, in one
+    phrase naming the field, its value and what is valid, or ``""``."""
+    import math
+
+    for name, lo, inclusive, valid in _PARAM_RANGES:
+        v = getattr(params, name)
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and (v >= lo if inclusive else v > lo)):
+            return f"{name}: {v!r} is invalid (must be {valid})"
+    for a in params.split_at:
+        if not (isinstance(a, (int, float)) and 0.0 < a < 1.0):
+            return f"split_at: {a!r} is invalid (span parameters strictly between 0 and 1)"
+    return ""
+
+
 def _cmd_layout(args: argparse.Namespace) -> int:
     from twin.records import GroupingParams
 
-    from twin.errors import RecordError
+    from twin.errors import ConfigError, RecordError
 
     params = GroupingParams()
     if args.params:
@@ -311,6 +338,9 @@ def _cmd_layout(args: argparse.Namespace) -> int:
         except RecordError as exc:
             msg = str(exc)
             raise RecordError(msg if msg.startswith(str(args.params)) else f"{args.params}: {msg}") from None
+        bad = params_error(params)
+        if bad:
+            raise ConfigError(f"{args.params}: {bad}")
     seed = params.seed if args.seed is None else args.seed
     summary = run_layout(args.scene, args.out, args.stock, seed, params, formfind=not args.no_formfind)
     print(json.dumps(summary, indent=1))
