@@ -109,6 +109,21 @@ def test_demo_stage_hands_layouts_to_later_stages(tmp_path):
         assert ctx.results["design"][name]["placed"] == len(st["layout"].placed())
 
 
+def test_demo_stage_shows_the_canopy_with_twist_folds_beside_the_default(tmp_path):
+    """Without --quick the stage also lays out the canopy with twist folds: it keeps more of
+    its shell than the default form, and later stages still get the default layouts."""
+    from twin.demo import DemoContext
+    from twin.design import demo
+
+    ctx = DemoContext(out=tmp_path, db=str(tmp_path / "twin.db"), quick=False)
+    demo.run(ctx)
+    base, tw = ctx.results["design"]["canopy"], ctx.results["design"]["canopy-twist"]
+    assert tw["mesh"]["folds"] > base["mesh"]["folds"] and tw["placed"] == base["placed"]
+    assert tw["residuals"]["shell_area_ratio"] > base["residuals"]["shell_area_ratio"] + 0.1
+    assert (tmp_path / "design" / "canopy-twist" / "formfound.json").exists()
+    assert set(ctx.state["design"]) == {"arch", "canopy"}
+
+
 def test_the_3d_picture_of_mixed_face_sizes_has_its_own_limits(monkeypatch):
     """matplotlib pads ragged faces (quads with pentagons) with ``np.empty`` and its autoscale
     read the padding: with whatever memory held, now and then the limits overflowed to
