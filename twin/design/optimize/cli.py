@@ -136,7 +136,8 @@ def _cmd_run(args) -> int:
     if (out / "archive.sqlite").exists():
         raise ConfigError(f"{out}: already holds a run; use `twin design resume {out}` or another --out")
     conf = {"scene_path": str(Path(args.scene).resolve()), "stock": args.stock, "seed": args.seed,
-            "formfind_seconds": args.formfind_seconds, "formfind": args.formfind, "splits": args.splits}
+            "formfind_seconds": args.formfind_seconds, "formfind": args.formfind, "splits": args.splits,
+            "twist_fold": args.twist_fold}
     ev = DesignEvaluator(**conf)
     prefs = _preferences(args, ev.objectives)
     out.mkdir(parents=True, exist_ok=True)
@@ -312,6 +313,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "or settled (to equilibrium, ~0.5 s; the FE then sees the form that would be built)")
     p.add_argument("--splits", action="store_true",
                    help="let the grouping split a corrugation's lane count at a station (slower; off in the loop)")
+    p.add_argument("--twist-fold", type=float, default=0.0, metavar="M",
+                   help="a diagonal fold in every face the placement warps by more than M metres (e.g. 0.005), "
+                        "so the form keeps its shell; default 0: none")
     p.add_argument("--out", required=True, help="run directory")
     _pref_args(p)
     p.set_defaults(func=_cmd_run)

@@ -17,7 +17,7 @@ takes the first's result and files (see :meth:`DesignEvaluator._seen`).
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -138,6 +138,9 @@ class DesignEvaluator:
             the loop: on the canopy it costs ~10–50 ms per candidate (tried on every genome
             that no whole-length lane count fills) and rescued 2 of 24 random genomes,
             neither of which form-found inside the fast budget (BENCHMARKS.md).
+        twist_fold: every candidate's ``GroupingParams.twist_fold`` (m; 0, the default: none):
+            a diagonal fold in each face its placement warps beyond it, so that the form keeps
+            its shell (the canopy's contracts to ~0.70 without; BENCHMARKS.md "twist folds").
         write_files: write each candidate's layout/meshgraph/formfound/structure/params
             JSON (compact); pictures and ``formfound.obj`` are written for the reported
             solutions only (:func:`twin.design.optimize.report.write_report`).
@@ -149,6 +152,7 @@ class DesignEvaluator:
     formfind_seconds: float | None = None
     formfind: str = "screen"
     splits: bool = False
+    twist_fold: float = 0.0
     write_files: bool = True
     objectives: tuple[str, ...] = OBJECTIVES
     constraints: tuple[str, ...] = CONSTRAINTS
@@ -160,6 +164,10 @@ class DesignEvaluator:
             from twin.errors import ConfigError
 
             raise ConfigError(f"form-finding mode {self.formfind!r} is not one of {', '.join(EVALUATION_MODES)}")
+        if not (isinstance(self.twist_fold, (int, float)) and self.twist_fold >= 0):
+            from twin.errors import ConfigError
+
+            raise ConfigError(f"twist fold {self.twist_fold!r} m: must be >= 0 (0 for none)")
 
     def context(self):
         """``(DesignInputs, deflection limit)`` of this process (built on first use)."""
@@ -167,7 +175,9 @@ class DesignEvaluator:
 
     def __call__(self, x: np.ndarray, workdir: Path) -> Candidate:
         inp, limit = self.context()
-        params = decode(x, inp.pieces, seed=self.seed, base=None if self.splits else _NO_SPLITS)
+        base = GroupingParams() if self.splits else _NO_SPLITS
+        params = decode(x, inp.pieces, seed=self.seed,
+                        base=replace(base, twist_fold=float(self.twist_fold)) if self.twist_fold else base)
         t0 = time.perf_counter()
         layout, graph = inp.layout(params)
         graph_json = compact_json(graph)
