@@ -310,11 +310,13 @@ def build_mesh_graph(layout: Layout, scene: DesignScene, outlines: dict[str, tup
                                                                               fold_rows, fans)
 
     if layout.params.twist_fold > 0:  # warped faces fold along a diagonal (after the fans, not in them)
+        from twin.stock.geometry import plane_deviation
+
         V3 = np.asarray(V3, float)
         fanned = {f + k for p_, t_, f in diagonals for k in (0, 1)}
         twists = {fi: _twist(face, np.asarray(v2, float), V3, np.asarray(v_tau, float))
                   for fi, face in enumerate(faces)
-                  if fi not in fanned and _warp(V3[list(face)]) > layout.params.twist_fold}
+                  if fi not in fanned and plane_deviation(V3[list(face)]) > layout.params.twist_fold}
         twists = {fi: parts for fi, parts in twists.items() if parts is not None}
         if twists:
             extra = np.array([len(twists.get(fi, (0,))) - 1 for fi in range(len(faces))])
@@ -392,12 +394,6 @@ def build_mesh_graph(layout: Layout, scene: DesignScene, outlines: dict[str, tup
             replace(fe, kind="mountain" if b >= 0 else "valley", target_angle=float(abs(b)))
             for fe, b in zip(g.fold_edges[len(folds):], th)))
     return g
-
-
-def _warp(X: np.ndarray) -> float:
-    """Largest distance (m) of the points ``X`` (k, 3) from their least-squares plane."""
-    C = X - X.mean(axis=0)
-    return float(np.abs(C @ np.linalg.svd(C)[2][-1]).max()) if len(X) > 3 else 0.0
 
 
 def _twist(face: tuple, v2: np.ndarray, V3: np.ndarray, v_tau: np.ndarray) -> list[tuple] | None:

@@ -27,6 +27,7 @@ __all__ = [
     "is_simple",
     "is_convex",
     "vector_areas",
+    "plane_deviation",
     "PolygonQuery",
     "points_in_polygon",
     "segments_enter_convex",
@@ -118,6 +119,14 @@ def vector_areas(P: np.ndarray) -> np.ndarray:
     shape (..., 3), the normal on the side the vertices run counter-clockwise from."""
     c = P - P.mean(axis=-2, keepdims=True)
     return 0.5 * np.sum(np.cross(c, np.roll(c, -1, axis=-2)), axis=-2)
+
+
+def plane_deviation(P: np.ndarray) -> np.ndarray:
+    """Largest distance (m) of the vertices of 3D polygons ``P`` (..., k, 3) from their
+    least-squares plane, shape (...): 0 for a planar polygon (a face's non-planarity)."""
+    C = P - P.mean(axis=-2, keepdims=True)
+    _, vec = np.linalg.eigh(np.einsum("...ki,...kj->...ij", C, C))
+    return np.abs(np.einsum("...kd,...d->...k", C, vec[..., :, 0])).max(axis=-1)
 
 
 class PolygonQuery:

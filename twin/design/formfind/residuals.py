@@ -36,7 +36,7 @@ import numpy as np
 
 from twin.design.formfind.goals import signed_fold_angle
 from twin.design.formfind.model import Built
-from twin.stock.geometry import vector_areas
+from twin.stock.geometry import plane_deviation, vector_areas
 
 __all__ = ["planarity", "face_groups", "target_distance", "residuals", "cut_polygons", "flap_polygon", "flap_corners",
            "fast_check",
@@ -72,10 +72,7 @@ def planarity(P: np.ndarray, faces, groups: list | None = None) -> np.ndarray:
         if K is not None:
             out[fis] = K.planarity_max(np.ascontiguousarray(P, dtype=float), idx)
             continue
-        X = P[idx]
-        C = X - X.mean(axis=1, keepdims=True)
-        _, vec = np.linalg.eigh(np.einsum("gki,gkj->gij", C, C))
-        out[fis] = np.abs(np.einsum("gkd,gd->gk", C, vec[:, :, 0])).max(axis=1)
+        out[fis] = plane_deviation(P[idx])
     return out
 
 
@@ -360,14 +357,16 @@ def sheet_areas(built: Built, P: np.ndarray) -> tuple[float, float]:
     """Total area (m²) of the 3D faces and of their flat patterns at points ``P`` (N, 3):
     the norms of the faces' Newell vector areas (the area of a planar face; of a warped one,
     its projection on the best plane)."""
-    out = []
-    for faces in (built.model.faces, built.face_pat):
-        by_k: dict[int, list] = {}
-        for f in faces:
-            by_k.setdefault(len(f), []).append(f)
-        out.append(float(sum(np.linalg.norm(vector_areas(P[np.asarray(fs, dtype=np.int64)]), axis=-1).sum()
-                             for fs in by_k.values())))
-    return out[0], out[1]
+    return tuple(float(sum(np.linalg.norm(vector_areas(P[idx]), axis=-1).sum() for _, idx in face_groups(faces, 3)))
+                 for faces in (built.model.faces, built.face_pat))
+
+
+def _start_areas(built: Built) -> tuple[float, float]:
+    """:func:`sheet_areas` of the start ``built.P0`` (the placement), remembered on ``built``."""
+    hit = getattr(built, "_start_areas", None)
+    if hit is None:
+        hit = built._start_areas = sheet_areas(built, built.P0)
+    return hit
 
 
 def residuals(built: Built, P: np.ndarray, exact_boundary: bool = True) -> dict:
@@ -413,7 +412,7 @@ def residuals(built: Built, P: np.ndarray, exact_boundary: bool = True) -> dict:
                 mv += 1
     anchors = built.fixed
     a3, ap = sheet_areas(built, P)
-    a30, ap0 = sheet_areas(built, built.P0)
+    a30, ap0 = _start_areas(built)
     return {
         "max_planarity_mm": float(pl.max() * 1e3) if len(pl) else 0.0,
         "max_target_distance_mm": float(td.max() * 1e3) if td is not None else 0.0,

@@ -102,13 +102,11 @@ def warm_kernels(model: FormModel) -> None:
     built = build(model)
     system = GoalSystem(len(built.P0), built.groups, fixed=built.fixed)
     P = ProjectiveSolver(system).solve(built.P0, StopRule(move_tol=0.0, max_iter=2)).P
-    faces = [tuple(f) for f in model.faces]
-    planarity(P, faces, face_groups(faces))
-    for Q in (P, P + np.where(np.arange(len(P))[:, None] >= built.n3, 1.0, 0.0)):  # and every pattern point out
-        out = np.flatnonzero(~fast_check(built, Q)).tolist()
-        outside_distance(built, Q, out)
-        exact_violations(built, Q, concave_pieces(built))
-        tangled_faces(built, Q)
+    # the stop test's kernels: the residuals run them all (planarity, the vertex and polygon
+    # tests, tangled patterns) but the distance outside, which needs points out: every pattern
+    # point moved 1 m
+    for Q in (P, P + np.where(np.arange(len(P))[:, None] >= built.n3, 1.0, 0.0)):
+        outside_distance(built, Q, np.flatnonzero(~fast_check(built, Q)).tolist())
         residuals(built, Q, exact_boundary=True)
 
 
