@@ -160,13 +160,11 @@ class DesignEvaluator:
     xu: np.ndarray = field(default_factory=lambda: np.ones(N_GENES))
 
     def __post_init__(self) -> None:
-        if self.formfind not in EVALUATION_MODES:
-            from twin.errors import ConfigError
+        from twin.errors import ConfigError
 
+        if self.formfind not in EVALUATION_MODES:
             raise ConfigError(f"form-finding mode {self.formfind!r} is not one of {', '.join(EVALUATION_MODES)}")
         if not (isinstance(self.twist_fold, (int, float)) and self.twist_fold >= 0):
-            from twin.errors import ConfigError
-
             raise ConfigError(f"twist fold {self.twist_fold!r} m: must be >= 0 (0 for none)")
 
     def context(self):
@@ -175,9 +173,8 @@ class DesignEvaluator:
 
     def __call__(self, x: np.ndarray, workdir: Path) -> Candidate:
         inp, limit = self.context()
-        base = GroupingParams() if self.splits else _NO_SPLITS
-        params = decode(x, inp.pieces, seed=self.seed,
-                        base=replace(base, twist_fold=float(self.twist_fold)) if self.twist_fold else base)
+        base = replace(GroupingParams() if self.splits else _NO_SPLITS, twist_fold=float(self.twist_fold))
+        params = decode(x, inp.pieces, seed=self.seed, base=base)
         t0 = time.perf_counter()
         layout, graph = inp.layout(params)
         graph_json = compact_json(graph)
