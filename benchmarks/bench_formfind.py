@@ -19,7 +19,7 @@ crawl, or has it settled in another equilibrium?).  Times are CPU
 seconds of this process (``time.process_time``; wall beside them: the machine is shared),
 measured after a warm-up that loads the compiled goal kernels; the kernels' first compile
 (empty numba cache, in a subprocess) and the numpy-only fast mode are measured separately.
-Usage: ``.venv/bin/python benchmarks/bench_formfind.py [--quick]``.
+Usage: ``.venv/bin/python benchmarks/bench_formfind.py [--quick] [--twist-fold M]``.
 """
 
 from __future__ import annotations
@@ -41,6 +41,7 @@ from twin.design.formfind.projective import ProjectiveSolver, StopRule
 from twin.design.formfind.solve import form_find
 from twin.design.formfind.synthetic import Sphere, corrugated_strips
 from twin.design.formfind.system import GoalSystem
+from twin.records import GroupingParams
 
 
 def fast_model(model):
@@ -156,8 +157,9 @@ def run_case(name: str, model, dr_seconds: float) -> dict:
     return out
 
 
-def canopy_graph():
-    """The canopy scene and its mesh graph (grouping seed 0, canopy-243 stock)."""
+def canopy_graph(twist_fold: float | None = None):
+    """The canopy scene and its mesh graph (grouping seed 0, canopy-243 stock; twist folds
+    the grouping's default unless ``twist_fold`` (m) is given, 0 for none)."""
     from pathlib import Path
 
     from twin.design.cli import load_pieces
@@ -168,7 +170,8 @@ def canopy_graph():
 
     scene = load_scene("scenes/canopy.toml")
     pieces, cls = load_pieces(scene.stock, 0, Path("scenes"))
-    layout = group(scene, pieces, cls, GroupingParams(seed=0))
+    params = GroupingParams(seed=0) if twist_fold is None else GroupingParams(seed=0, twist_fold=twist_fold)
+    layout = group(scene, pieces, cls, params)
     return scene, build_mesh_graph(layout, scene, {p.id: p.outline for p in pieces})
 
 
@@ -224,6 +227,8 @@ def compile_seconds() -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true", help="cap the DR reference at 10 s")
+    ap.add_argument("--twist-fold", type=float, default=None, metavar="M",
+                    help="the canopy's twist-fold threshold (m; default the grouping's, 0 for none)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     cpu = next((ln.split(":", 1)[1].strip() for ln in open("/proc/cpuinfo") if ln.startswith("model name")), "?")
@@ -236,9 +241,10 @@ def main() -> None:
     results = [run_case("synthetic corrugated sphere strips (320 faces)", m, dr_cap)]
     e2e = None
     try:
-        scene, graph = canopy_graph()
+        scene, graph = canopy_graph(args.twist_fold)
         cm, tb = canopy_model(scene, graph)
-        r = run_case("canopy scene, canopy-243 stock (bridge)", cm, dr_cap)
+        tw = GroupingParams.twist_fold if args.twist_fold is None else args.twist_fold
+        r = run_case(f"canopy scene, canopy-243 stock (bridge), twist folds {tw * 1e3:g} mm", cm, dr_cap)
         r["bridge_seconds"] = round(tb, 3)
         results.append(r)
         e2e = end_to_end(scene, graph)

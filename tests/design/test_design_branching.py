@@ -20,8 +20,10 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(Path(__file__).parent))
 from test_design_grouping import _split_stock  # noqa: E402
 
-#: no lanes: a flank is one strip, so only branching can take the narrow sheets
-NO_LANES = GroupingParams(corrugations=1, allow_partition=False, max_lanes=1, split_at=(0.25, 0.5, 0.75))
+#: no lanes: a flank is one strip, so only branching can take the narrow sheets; no twist folds,
+#: so that every diagonal fold is a fan's (the default twist folds: their own test below)
+NO_LANES = GroupingParams(corrugations=1, allow_partition=False, max_lanes=1, split_at=(0.25, 0.5, 0.75),
+                          twist_fold=0.0)
 
 
 def _third_stock():
@@ -156,6 +158,33 @@ def test_a_branch_transition_form_finds(arch_branch, mode):
     fans = [p for p in ff.pieces if len(p.fold_lines) > len([q for q in L.placed() if q.key == p.key][0].fold_lines)]
     bc = branch_changes(L.specs)
     assert len(fans) == sum(bc.get(sp.parent, 0) == split_part(sp) != 0 for sp in L.specs)
+
+
+@pytest.mark.parametrize("mode", ["fast", "settled"])
+def test_a_branch_transition_with_the_default_twist_folds_form_finds(arch_branch, mode):
+    """The same layout with twist folds (``GroupingParams``' default): the warped faces the
+    fans leave fold along a diagonal too, and the shell still form-finds, every fold bent its
+    assigned way once settled, with more of its shell kept."""
+    from twin.design.formfind.bridge import form_find_graph
+
+    sc, pieces, L, g0 = arch_branch
+    g = build_mesh_graph(replace(L, params=replace(L.params, twist_fold=GroupingParams.twist_fold)), sc,
+                         {p.id: p.outline for p in pieces})
+    def key(fe):  # a fold without its faces' indices (a split face moves those after it)
+        return fe.v0, fe.v1, fe.kind, fe.target_angle
+
+    assert len(g.fold_edges) > len(g0.fold_edges)
+    assert set(map(key, g0.fold_edges)) <= set(map(key, g.fold_edges))  # the staggering's and the fans' stay
+    ff, _ = form_find_graph(g, sc, mode=mode)
+    ff0, _ = form_find_graph(g0, sc, mode=mode)
+    r = ff.residuals
+    assert ff.converged
+    assert r["max_planarity_mm"] <= 0.5 and r["boundary_violations"] == 0 and r["tangled_faces"] == 0
+    # the fast stop does not wait for the joints (1.19 mm at 1 -> 3, fast); settled they meet
+    assert r["max_edge_mismatch_mm"] <= (1.0 if mode == "settled" else 2.0)
+    assert r["shell_area_ratio"] >= ff0.residuals["shell_area_ratio"] - 0.01
+    if mode == "settled":
+        assert r["mountain_valley_violations"] == 0
 
 
 def test_the_reverse_transition_on_the_canopy_form_finds():

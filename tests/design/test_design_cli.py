@@ -109,18 +109,18 @@ def test_demo_stage_hands_layouts_to_later_stages(tmp_path):
         assert ctx.results["design"][name]["placed"] == len(st["layout"].placed())
 
 
-def test_demo_stage_shows_the_canopy_with_twist_folds_beside_the_default(tmp_path):
-    """Without --quick the stage also lays out the canopy with twist folds: it keeps more of
-    its shell than the default form, and later stages still get the default layouts."""
+def test_demo_stage_shows_the_canopy_without_twist_folds_beside_the_default(tmp_path):
+    """Without --quick the stage also lays out the canopy without twist folds: the default
+    (twist-folded) form keeps more of its shell, and later stages get the default layouts."""
     from twin.demo import DemoContext
     from twin.design import demo
 
     ctx = DemoContext(out=tmp_path, db=str(tmp_path / "twin.db"), quick=False)
     demo.run(ctx)
-    base, tw = ctx.results["design"]["canopy"], ctx.results["design"]["canopy-twist"]
-    assert tw["mesh"]["folds"] > base["mesh"]["folds"] and tw["placed"] == base["placed"]
-    assert tw["residuals"]["shell_area_ratio"] > base["residuals"]["shell_area_ratio"] + 0.1
-    assert (tmp_path / "design" / "canopy-twist" / "formfound.json").exists()
+    tw, flat = ctx.results["design"]["canopy"], ctx.results["design"]["canopy-no-twist"]
+    assert tw["mesh"]["folds"] > flat["mesh"]["folds"] and tw["placed"] == flat["placed"]
+    assert tw["residuals"]["shell_area_ratio"] > flat["residuals"]["shell_area_ratio"] + 0.1
+    assert (tmp_path / "design" / "canopy-no-twist" / "formfound.json").exists()
     assert set(ctx.state["design"]) == {"arch", "canopy"}
 
 

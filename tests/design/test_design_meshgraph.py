@@ -1,4 +1,10 @@
-"""The mesh graph: n folds -> n + 1 faces, seams and joints pair up, anchors on supports, round trip."""
+"""The mesh graph: n folds -> n + 1 faces, seams and joints pair up, anchors on supports, round trip.
+
+The default layouts have twist folds (``GroupingParams.twist_fold``): a diagonal fold in each
+face the placement warps beyond 5 mm, after the staggering's folds.  The tests of the
+staggering's own geometry (its fold kinds from the span curvature, the barrel arch's bends)
+read the placement without them (``arch_plain``, ``scene_graphs``); twist folds have their own
+tests (test_design_meshgraph_twist.py)."""
 
 from pathlib import Path
 
@@ -14,27 +20,45 @@ from twin.stock.synth import synthesize
 ROOT = Path(__file__).resolve().parents[2]
 
 
-@pytest.fixture(scope="module")
-def arch():
+def _arch(twist_fold: float):
     sc = load_scene(ROOT / "scenes" / "arch.toml")
     pieces = synthesize("arch-60", 0)
-    L = group(sc, pieces, None, GroupingParams(seed=0))
+    L = group(sc, pieces, None, GroupingParams(seed=0, twist_fold=twist_fold))
     return sc, L, build_mesh_graph(L, sc, {p.id: p.outline for p in pieces})
 
 
-def test_each_piece_has_folds_plus_one_faces(arch):
-    _, L, g = arch
-    for i, p in enumerate(L.placed()):
-        assert g.pieces[i] == p.key
-        assert sum(1 for f in g.face_piece if f == i) == len(p.fold_lines) + 1
-    assert len(g.fold_edges) == sum(len(p.fold_lines) for p in L.placed())
+@pytest.fixture(scope="module")
+def arch():
+    """The arch's default layout and mesh graph (with twist folds)."""
+    return _arch(GroupingParams.twist_fold)
+
+
+@pytest.fixture(scope="module")
+def arch_plain():
+    """The arch's layout and mesh graph without twist folds: the staggering's faces alone."""
+    return _arch(0.0)
+
+
+def test_each_piece_has_folds_plus_one_faces(arch, arch_plain):
+    """n folds -> n + 1 faces per piece: the staggering's fold lines, and the twist folds'
+    diagonals after them (each splits one face in two)."""
+    for _, L, g in (arch, arch_plain):
+        n_t = sum(len(p.fold_lines) for p in L.placed())
+        per_piece = np.bincount([g.face_piece[fe.faces[0]] for fe in g.fold_edges], minlength=len(g.pieces))
+        for i, p in enumerate(L.placed()):
+            assert g.pieces[i] == p.key
+            assert sum(1 for f in g.face_piece if f == i) == per_piece[i] + 1
+            assert sum(g.face_piece[fe.faces[0]] == i for fe in g.fold_edges[:n_t]) == len(p.fold_lines)
+        assert all(g.face_piece[fe.faces[0]] == g.face_piece[fe.faces[1]] for fe in g.fold_edges)
+    assert len(arch_plain[2].fold_edges) == sum(len(p.fold_lines) for p in arch_plain[1].placed())
+    assert len(arch[2].fold_edges) > len(arch_plain[2].fold_edges)  # the arch's depth taper warps some faces
 
 
 def test_faces_are_single_piece_polygons_oriented_with_the_surface_normal(arch):
     sc, _, g = arch
     V = np.asarray(g.vertices_3d)
     for fi, f in enumerate(g.faces):
-        assert len(f) >= 4 and len(set(f)) == len(f)
+        assert len(f) >= 3 and len(set(f)) == len(f)  # a twist fold's parts may be triangles
         assert {g.vertex_piece[v] for v in f} == {g.face_piece[fi]}
         P = V[list(f)]
         n = np.sum(np.cross(P - P.mean(0), np.roll(P, -1, 0) - P.mean(0)), axis=0)
@@ -76,9 +100,19 @@ def test_anchors_are_on_both_arch_supports(arch):
     assert (a[:, 0] < 0).any() and (a[:, 0] > 0).any()
 
 
-def test_fold_kinds_follow_the_span_curvature(arch):
-    _, _, g = arch
-    assert g.fold_edges and all(f.kind == "mountain" and f.target_angle > 0 for f in g.fold_edges)
+def test_fold_kinds_follow_the_span_curvature(arch, arch_plain):
+    """The staggering's folds on the arch are all mountains (its span curvature); a twist
+    fold's kind is the bend its placement gives it, either way."""
+    from twin.design.meshgraph import fold_bends
+
+    _, _, g0 = arch_plain
+    assert g0.fold_edges and all(f.kind == "mountain" and f.target_angle > 0 for f in g0.fold_edges)
+    _, L, g = arch
+    n_t = sum(len(p.fold_lines) for p in L.placed())
+    assert all(f.kind == "mountain" and f.target_angle > 0 for f in g.fold_edges[:n_t])
+    th = fold_bends(g)[n_t:]
+    assert len(th) and all((b >= 0) == (f.kind == "mountain") and f.target_angle == pytest.approx(abs(b))
+                           for f, b in zip(g.fold_edges[n_t:], th))
 
 
 def test_vertices_2d_lie_in_their_pieces_outline(arch):
@@ -181,7 +215,10 @@ def test_a_canopy_split_joins_strips_of_different_lengths_at_one_span_parameter(
     from twin.design.formfind.bridge import form_find_graph
 
     inp = DesignInputs(ROOT / "scenes" / "canopy.toml", seed=0)
-    L, g = inp.layout(GroupingParams(seed=0, corrugations=8, split_at=(0.25, 0.5, 0.75)))
+    # without twist folds: with the default 5 mm two pieces (C189, C238) stay just outside
+    # their outlines after 3 escalations (0 and 10 mm converge; BENCHMARKS.md "twist folds
+    # by default"); random loop genomes converge as often with them as without
+    L, g = inp.layout(GroupingParams(seed=0, corrugations=8, split_at=(0.25, 0.5, 0.75), twist_fold=0.0))
     split = [s for s in L.specs if any(s.joined)]
     assert split and any(L.stats["splits"])
     ends: dict[int, list[float]] = {}
@@ -215,7 +252,7 @@ def test_splits_are_on_by_default_and_leave_the_canopy_default_layout_alone():
     assert g_on == g_off
 
 
-def test_fold_bends_on_the_barrel_arch_are_the_flank_share_of_its_curvature(arch):
+def test_fold_bends_on_the_barrel_arch_are_the_flank_share_of_its_curvature(arch_plain):
     """Theory: along a barrel arch (radius R) the corrugation's cross-section turns rigidly
     about the cylinder axis, by d/R between two face centres d apart; a fold line across a
     flank tilted by phi to the surface takes the component about itself, cos(phi) d/R (the
@@ -224,7 +261,7 @@ def test_fold_bends_on_the_barrel_arch_are_the_flank_share_of_its_curvature(arch
     1 cm), tilt from the strip's rise and flank width there."""
     from twin.design.meshgraph import fold_bends
 
-    sc, L, g = arch
+    sc, L, g = arch_plain
     R = 0.75 / np.sin(np.pi / 3)  # the preset's circle (twin.design.surface._arch)
     th = fold_bends(g)
     assert np.all(th > 0)  # all mountains, as assigned
@@ -246,13 +283,14 @@ def test_fold_bends_on_the_barrel_arch_are_the_flank_share_of_its_curvature(arch
 
 @pytest.fixture(scope="module")
 def scene_graphs():
-    """Mesh graphs of the canopy, vault3 and saddle scenes from their stocks (grouping seed 0)."""
+    """Mesh graphs of the canopy, vault3 and saddle scenes from their stocks (grouping seed 0):
+    without twist folds, then the defaults' (with them)."""
     from twin.design.cli import DesignInputs
 
     out = {}
     for name in ("canopy", "vault3", "saddle"):
         inp = DesignInputs(ROOT / "scenes" / f"{name}.toml", seed=0)
-        out[name] = (inp.scene, *inp.layout(GroupingParams(seed=0)))
+        out[name] = (inp.scene, *inp.layout(GroupingParams(seed=0, twist_fold=0.0)), inp.layout(GroupingParams(seed=0))[1])
     return out
 
 
@@ -266,7 +304,13 @@ def test_fold_kinds_agree_with_the_bends_the_placement_lays_out(scene_graphs, na
     everywhere."""
     from twin.design.meshgraph import fold_bends
 
-    sc, L, g = scene_graphs[name]
+    sc, L, g, g_twist = scene_graphs[name]
+    # twist folds split faces, they do not change the staggering's folds: the same kinds and
+    # targets (the bends here are read between untwisted faces' mean planes; next to a
+    # twist-split face the plane is a triangle's, and a fold there may read flat)
+    n_t = len(g.fold_edges)
+    assert [(f.v0, f.v1, f.kind, f.target_angle) for f in g_twist.fold_edges[:n_t]] == \
+           [(f.v0, f.v1, f.kind, f.target_angle) for f in g.fold_edges]
     th = np.degrees(fold_bends(g))
     sgn = np.array([1.0 if fe.kind == "mountain" else -1.0 for fe in g.fold_edges])
     tgt = np.degrees([fe.target_angle for fe in g.fold_edges])

@@ -15,6 +15,15 @@ from twin.records.design import GroupingParams, MeshGraph
 ROOT = Path(__file__).resolve().parents[2]
 
 
+def test_a_record_from_before_twist_folds_reads_as_without_them():
+    """A schema-tagged GroupingParams without the field was written before twist folds
+    existed, laid out without them: it reads as 0 (a hand-written partial file gets the default)."""
+    old = {k: v for k, v in GroupingParams().to_dict().items() if k != "twist_fold"}
+    assert GroupingParams.from_dict(old).twist_fold == 0.0
+    assert GroupingParams.from_dict({"seed": 3}).twist_fold == GroupingParams.twist_fold
+    assert GroupingParams.from_dict(GroupingParams(twist_fold=0.01).to_dict()).twist_fold == 0.01
+
+
 def _warp(X):
     C = X - X.mean(axis=0)
     return float(np.abs(C @ np.linalg.svd(C)[2][-1]).max())
@@ -23,16 +32,17 @@ def _warp(X):
 @pytest.fixture(scope="module")
 def canopy():
     inp = DesignInputs(str(ROOT / "scenes" / "canopy.toml"), None, 0)
-    layout, plain = inp.layout(GroupingParams())
+    layout, plain = inp.layout(GroupingParams(twist_fold=0.0))
     outlines = {pid: p.outline for pid, p in inp.by_id.items()}
     return inp, layout, plain, outlines
 
 
-def test_off_by_default_and_each_warped_face_splits_in_two_planar_parts(canopy):
+def test_on_by_default_and_each_warped_face_splits_in_two_planar_parts(canopy):
     inp, layout, plain, outlines = canopy
-    assert GroupingParams().twist_fold == 0.0
-    tol = 0.005
+    tol = GroupingParams().twist_fold
+    assert tol == 0.005
     g = build_mesh_graph(replace(layout, params=replace(layout.params, twist_fold=tol)), inp.scene, outlines)
+    assert g == inp.layout(GroupingParams())[1]  # the default layout's graph
     V, V2 = np.asarray(plain.vertices_3d), np.asarray(plain.vertices_2d)
     assert g.vertices_3d == plain.vertices_3d and g.neighbour_edges == plain.neighbour_edges  # only faces split
     warped = [f for f in plain.faces if _warp(V[list(f)]) > tol]
@@ -57,8 +67,9 @@ def test_off_by_default_and_each_warped_face_splits_in_two_planar_parts(canopy):
 
 
 def test_the_canopy_keeps_its_shell_with_twist_folds(canopy):
-    """The default canopy's form gives up a third of its shell to flatten faces the depth taper
-    twists; with a diagonal fold in every warped face it keeps >= 90 % and lies nearer the target."""
+    """Without twist folds the canopy's form gives up a third of its shell to flatten faces the
+    depth taper twists; with a diagonal fold in every warped face it keeps >= 90 % and lies
+    nearer the target."""
     inp, layout, plain, outlines = canopy
     base, _ = form_find_graph(plain, inp.scene, mode="settled", max_iter=3000)
     g = build_mesh_graph(replace(layout, params=replace(layout.params, twist_fold=1e-9)), inp.scene, outlines)

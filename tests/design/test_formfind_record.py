@@ -107,7 +107,7 @@ def test_fold_kinds_are_the_bends_the_form_reached():
     from twin.records.design import GroupingParams
 
     inp = DesignInputs(Path(__file__).resolve().parents[2] / "scenes" / "vault3.toml", seed=0)
-    _, g = inp.layout(GroupingParams(seed=0))
+    _, g = inp.layout(GroupingParams(seed=0, twist_fold=0.0))  # no twist folds: no valley in the graph
     assert {fe.kind for fe in g.fold_edges} == {"mountain"}
     ff, res = form_find_graph(g, inp.scene, mode="settled")
     kinds = [k for p in ff.pieces for k in p.fold_kinds]

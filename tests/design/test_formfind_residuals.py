@@ -81,9 +81,12 @@ def test_tangled_faces_against_shapely():
 
 
 def test_the_fast_stop_waits_for_untangled_patterns(monkeypatch):
-    """Canopy candidates of the loop (the genomes of rng 11): with the tangle test taken out
-    of the stop test, some fast forms stop with a face's pattern crossed over itself; with
-    it, no converged form has one."""
+    """Canopy candidates of the loop (the genomes of rng 11, without twist folds: those fold
+    the warped faces that tangled, and these genomes no longer tangle with them): with the
+    tangle test taken out of the stop test, some fast forms stop with a face's pattern
+    crossed over itself; with it, no converged form has one."""
+    from dataclasses import replace
+
     import twin.design.formfind.solve as S
     from twin.design.formfind.bridge import form_find_graph
     from twin.design.genome import N_GENES, decode
@@ -95,7 +98,8 @@ def test_the_fast_stop_waits_for_untangled_patterns(monkeypatch):
     graphs = []
     for _ in range(14):
         try:
-            graphs.append(inp.layout(decode(rng.random(N_GENES), inp.pieces, seed=0, base=_NO_SPLITS))[1])
+            graphs.append(inp.layout(decode(rng.random(N_GENES), inp.pieces, seed=0,
+                                            base=replace(_NO_SPLITS, twist_fold=0.0)))[1])
         except TwinError:
             continue
     assert len(graphs) >= 6

@@ -184,14 +184,16 @@ def test_screen_mode_settles_what_comes_near_feasible(tmp_path, monkeypatch):
 
 def test_twist_folds_reach_every_candidate(tmp_path):
     """``DesignEvaluator(twist_fold=...)`` gives each candidate's grouping parameters the
-    threshold: the same genome's design has the same placements and more folds, its files say
-    so; a negative threshold is refused naming the value."""
+    threshold (by default the grouping's, 5 mm): the same genome's design has the same
+    placements and more folds than with 0, its files say so; a negative threshold is refused
+    naming the value."""
     from twin.design.optimize import evaluator as E
-    from twin.records import read_json
+    from twin.records import GroupingParams, read_json
 
     x = np.full(N_GENES, 0.5)
-    plain = E.DesignEvaluator(str(ARCH), seed=0, formfind="fast")(x, tmp_path / "a")
-    twisted = E.DesignEvaluator(str(ARCH), seed=0, formfind="fast", twist_fold=0.005)(x, tmp_path / "b")
+    assert E.DesignEvaluator(str(ARCH)).twist_fold == GroupingParams.twist_fold == 0.005
+    plain = E.DesignEvaluator(str(ARCH), seed=0, formfind="fast", twist_fold=0.0)(x, tmp_path / "a")
+    twisted = E.DesignEvaluator(str(ARCH), seed=0, formfind="fast")(x, tmp_path / "b")
     g0, g1 = (read_json(Path(c.files["meshgraph"])) for c in (plain, twisted))
     assert len(g1["fold_edges"]) > len(g0["fold_edges"]) and g1["pieces"] == g0["pieces"]
     assert read_json(Path(twisted.files["params"]))["twist_fold"] == 0.005

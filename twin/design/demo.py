@@ -6,22 +6,20 @@ For each of ``scenes/arch.toml`` (stock ``arch-60``) and ``scenes/canopy.toml`` 
 :mod:`twin.design.cli`; with ``--quick`` only the arch is form-found).  Later stages find ``ctx.state["design"][<scene>]`` =
 ``{"layout": Layout, "graph": MeshGraph, "scene": DesignScene, "dir": Path}``.
 
-Without ``--quick`` the canopy is also laid out with twist folds (:data:`TWIST_FOLD`, a
-diagonal fold in every face the placement warps beyond it) into ``OUT/design/canopy-twist/``,
-and the log says how much of its shell each form keeps (``shell_area_ratio``): the default
-form contracts (BENCHMARKS.md "how much of the shell the form keeps").  Later stages use
-the default layouts.
+The layouts have twist folds (``GroupingParams.twist_fold``, 5 mm: a diagonal fold in every
+face the placement warps beyond it).  Without ``--quick`` the canopy is also laid out without
+them into ``OUT/design/canopy-no-twist/``, and the log says how much of its shell each form
+keeps (``shell_area_ratio``): without them the form contracts (BENCHMARKS.md "how much of the
+shell the form keeps").  Later stages use the default layouts.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-__all__ = ["run", "SCENES", "TWIST_FOLD"]
+__all__ = ["run", "SCENES"]
 
 SCENES = ("arch", "canopy")
-#: the canopy's twist-fold variant (m of placed warp), shown beside the default
-TWIST_FOLD = 0.005
 
 
 def run(ctx) -> None:
@@ -46,16 +44,16 @@ def run(ctx) -> None:
                        "scene": load_scene(root / f"{name}.toml"), "dir": out}
         ctx.log(f"design {name}: {summary['placed']} pieces in {summary['strips']} strips, "
                 f"{summary['seconds']:.2f} s, branching {summary['branching']}")
-    if not ctx.quick:  # the canopy with twist folds, beside the default
+    if not ctx.quick:  # the canopy without twist folds, beside the default
         from twin.records import GroupingParams
 
-        tw = run_layout(root / "canopy.toml", ctx.out / "design" / "canopy-twist", None, ctx.seed,
-                        params=GroupingParams(twist_fold=TWIST_FOLD))
-        res["canopy-twist"] = tw
-        kept = [r.get("residuals", {}).get("shell_area_ratio") for r in (res["canopy"], tw)]
+        flat = run_layout(root / "canopy.toml", ctx.out / "design" / "canopy-no-twist", None, ctx.seed,
+                          params=GroupingParams(twist_fold=0.0))
+        res["canopy-no-twist"] = flat
+        kept = [r.get("residuals", {}).get("shell_area_ratio") for r in (res["canopy"], flat)]
         if None not in kept:
-            ctx.log(f"design canopy: the form keeps {kept[0]:.2f} of its shell; with twist folds "
-                    f"({TWIST_FOLD * 1e3:.0f} mm, {tw['mesh']['folds'] - res['canopy']['mesh']['folds']} more folds) "
-                    f"{kept[1]:.2f} -> {ctx.out / 'design' / 'canopy-twist'}")
+            ctx.log(f"design canopy: the form keeps {kept[0]:.2f} of its shell with twist folds "
+                    f"({GroupingParams.twist_fold * 1e3:g} mm, {res['canopy']['mesh']['folds'] - flat['mesh']['folds']} "
+                    f"folds more); {kept[1]:.2f} without -> {ctx.out / 'design' / 'canopy-no-twist'}")
     ctx.results["design"] = res
     ctx.state["design"] = state

@@ -236,14 +236,16 @@ class GroupingParams(Record):
         twist_fold: a face whose placement is warped by more than this (m: its largest
             vertex distance from its least-squares plane) gets a diagonal fold in the mesh
             graph, two planar parts along its shorter diagonal (:mod:`twin.design.meshgraph`);
-            0 (default): none.  Where the depth changes along the span the placed flanks
-            twist, and fold lines across them cannot take a twist: the canopy's form gave up
-            a third of its shell to flatten such faces (BENCHMARKS.md "how much of the shell
-            the form keeps"), and keeps 0.93 of it with every face folded so.  Off by default:
-            it adds folds (canopy at 5 mm: 224 instead of 182, 130 of them manual), and the
-            loop is not yet measured with it (``twin fab plan`` plans such pieces, a relief
-            hole where a diagonal and a staggering fold end, and the twin rehearses them).
-    """
+            0: none.  Where the depth changes along the span the placed flanks twist, and fold
+            lines across them cannot take a twist: without these folds the canopy's settled
+            form gives up a third of its shell to flatten such faces (it keeps 0.67 of it;
+            BENCHMARKS.md "how much of the shell the form keeps").  Default 5 mm: the canopy
+            keeps 0.86 with 42 more folds in the mesh graph (every face folded: 0.93, 136
+            more); 10 mm keeps 0.80, 20 mm 0.70 (session 7's sweep).  ``twin fab plan`` plans
+            such pieces (a relief hole where a diagonal and a staggering fold end) and the
+            twin rehearses them.  A full record (one with ``"schema"``) written before this
+            field existed reads as 0, the layout it was made with.
+        """
 
     SCHEMA = "twin.grouping_params/1"
 
@@ -278,7 +280,14 @@ class GroupingParams(Record):
     complete: bool = True
     complete_nodes: int = 0
     split_at: tuple[float, ...] = (0.25, 0.5, 0.75)
-    twist_fold: float = 0.0
+    twist_fold: float = 0.005
+
+    @classmethod
+    def from_dict(cls, data):
+        # records made before twist folds (schema-tagged, no field) were laid out without them
+        if isinstance(data, dict) and "schema" in data and "twist_fold" not in data:
+            data = {**data, "twist_fold": 0.0}
+        return super().from_dict(data)
 
 
 @dataclass(frozen=True)

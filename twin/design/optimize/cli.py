@@ -94,8 +94,9 @@ def _evaluator_from(run: Path):
     conf = a.get_meta("evaluator")
     if not conf:
         raise EvaluationError(f"{db}: archive has no evaluator configuration (not made by twin design run)")
-    # runs made before the evaluator had modes were fast runs: resume them as they were made
-    return a, DesignEvaluator(**{"formfind": "fast", **conf})
+    # runs made before the evaluator had modes were fast runs, before twist folds had none:
+    # resume them as they were made
+    return a, DesignEvaluator(**{"formfind": "fast", "twist_fold": 0.0, **conf})
 
 
 def _finish(run: Path, archive, evaluator, prefs=None, refine: int | None = None) -> None:
@@ -127,6 +128,7 @@ def _cmd_run(args) -> int:
     from twin.design.optimize.evaluator import DesignEvaluator
     from twin.design.scene import load_scene
     from twin.errors import ConfigError
+    from twin.records import GroupingParams
 
     load_scene(args.scene)  # validate before anything is written
     _check_refine(args)
@@ -137,7 +139,7 @@ def _cmd_run(args) -> int:
         raise ConfigError(f"{out}: already holds a run; use `twin design resume {out}` or another --out")
     conf = {"scene_path": str(Path(args.scene).resolve()), "stock": args.stock, "seed": args.seed,
             "formfind_seconds": args.formfind_seconds, "formfind": args.formfind, "splits": args.splits,
-            "twist_fold": args.twist_fold}
+            "twist_fold": GroupingParams.twist_fold if args.twist_fold is None else args.twist_fold}
     ev = DesignEvaluator(**conf)
     prefs = _preferences(args, ev.objectives)
     out.mkdir(parents=True, exist_ok=True)
@@ -313,9 +315,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "or settled (to equilibrium, ~0.5 s; the FE then sees the form that would be built)")
     p.add_argument("--splits", action="store_true",
                    help="let the grouping split a corrugation's lane count at a station (slower; off in the loop)")
-    p.add_argument("--twist-fold", type=float, default=0.0, metavar="M",
-                   help="a diagonal fold in every face the placement warps by more than M metres (e.g. 0.005), "
-                        "so the form keeps its shell; default 0: none")
+    p.add_argument("--twist-fold", type=float, default=None, metavar="M",
+                   help="a diagonal fold in every face the placement warps by more than M metres, so the form "
+                        "keeps its shell; default the grouping's (0.005), 0 for none")
     p.add_argument("--out", required=True, help="run directory")
     _pref_args(p)
     p.set_defaults(func=_cmd_run)

@@ -138,9 +138,10 @@ class DesignEvaluator:
             the loop: on the canopy it costs ~10–50 ms per candidate (tried on every genome
             that no whole-length lane count fills) and rescued 2 of 24 random genomes,
             neither of which form-found inside the fast budget (BENCHMARKS.md).
-        twist_fold: every candidate's ``GroupingParams.twist_fold`` (m; 0, the default: none):
-            a diagonal fold in each face its placement warps beyond it, so that the form keeps
-            its shell (the canopy's contracts to ~0.70 without; BENCHMARKS.md "twist folds").
+        twist_fold: every candidate's ``GroupingParams.twist_fold`` (m; default the grouping's,
+            5 mm; 0: none): a diagonal fold in each face its placement warps beyond it, so
+            that the form keeps its shell (the canopy's contracts to ~0.70 without;
+            BENCHMARKS.md "how much of the shell the form keeps").
         write_files: write each candidate's layout/meshgraph/formfound/structure/params
             JSON (compact); pictures and ``formfound.obj`` are written for the reported
             solutions only (:func:`twin.design.optimize.report.write_report`).
@@ -152,7 +153,7 @@ class DesignEvaluator:
     formfind_seconds: float | None = None
     formfind: str = "screen"
     splits: bool = False
-    twist_fold: float = 0.0
+    twist_fold: float = GroupingParams.twist_fold
     write_files: bool = True
     objectives: tuple[str, ...] = OBJECTIVES
     constraints: tuple[str, ...] = CONSTRAINTS
