@@ -125,6 +125,12 @@ def test_a_screened_run_needs_no_refinement(tmp_path, capsys, db_url, monkeypatc
     assert conf["formfind"] == "screen" and _evaluator_from(out)[1].formfind == "screen"
     a.set_meta("evaluator", {k: v for k, v in conf.items() if k != "formfind"})  # as a session-2 run wrote it
     assert _evaluator_from(out)[1].formfind == "fast"
+    # a run made before twist folds (session 5 and earlier) resumes without them; this one has the default
+    from twin.records import GroupingParams
+
+    assert conf["twist_fold"] == GroupingParams.twist_fold > 0 and _evaluator_from(out)[1].twist_fold == conf["twist_fold"]
+    a.set_meta("evaluator", {k: v for k, v in conf.items() if k != "twist_fold"})
+    assert _evaluator_from(out)[1].twist_fold == 0.0
 
 
 def test_bad_refine_count_is_a_one_line_error(tmp_path, capsys):

@@ -310,13 +310,16 @@ def build_mesh_graph(layout: Layout, scene: DesignScene, outlines: dict[str, tup
                                                                               fold_rows, fans)
 
     if layout.params.twist_fold > 0:  # warped faces fold along a diagonal (after the fans, not in them)
-        from twin.stock.geometry import plane_deviation
+        from twin.stock.geometry import face_groups, plane_deviation
 
         V3 = np.asarray(V3, float)
         fanned = {f + k for p_, t_, f in diagonals for k in (0, 1)}
-        twists = {fi: _twist(face, np.asarray(v2, float), V3, np.asarray(v_tau, float))
-                  for fi, face in enumerate(faces)
-                  if fi not in fanned and plane_deviation(V3[list(face)]) > layout.params.twist_fold}
+        warp = np.zeros(len(faces))
+        for fis, idx in face_groups(faces, min_k=3):
+            warp[fis] = plane_deviation(V3[idx])
+        v2a, taua = np.asarray(v2, float), np.asarray(v_tau, float)
+        twists = {fi: _twist(face, v2a, V3, taua)
+                  for fi, face in enumerate(faces) if fi not in fanned and warp[fi] > layout.params.twist_fold}
         twists = {fi: parts for fi, parts in twists.items() if parts is not None}
         if twists:
             extra = np.array([len(twists.get(fi, (0,))) - 1 for fi in range(len(faces))])
@@ -509,17 +512,17 @@ def fold_bends(g: MeshGraph) -> np.ndarray:
     line counts: the rest of the rotation between the two planes (the flank's twist where
     the depth changes along the span, its in-plane turn on a curved span) is no bend.
     """
-    from twin.stock.geometry import vector_areas
+    from twin.stock.geometry import face_groups, vector_areas
 
     if not g.fold_edges:
         return np.zeros(0)
     V = np.asarray(g.vertices_3d, dtype=float)
     nrm = np.zeros((len(g.faces), 3))
     cen = np.zeros((len(g.faces), 3))
-    for fi, f in enumerate(g.faces):
-        P = V[list(f)]
-        nrm[fi] = vector_areas(P)
-        cen[fi] = P.mean(axis=0)
+    for fis, idx in face_groups(g.faces, min_k=3):
+        P = V[idx]
+        nrm[fis] = vector_areas(P)
+        cen[fis] = P.mean(axis=1)
     nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
     i = np.array([fe.v0 for fe in g.fold_edges])
     j = np.array([fe.v1 for fe in g.fold_edges])

@@ -26,6 +26,7 @@ __all__ = [
     "orient_ccw",
     "is_simple",
     "is_convex",
+    "face_groups",
     "vector_areas",
     "plane_deviation",
     "PolygonQuery",
@@ -112,6 +113,17 @@ def is_convex(outline, rel_tol: float = 1e-9) -> bool:
     cross = d[:, 0] * dn[:, 1] - d[:, 1] * dn[:, 0]
     scale = float(np.ptp(a, axis=0).max()) ** 2
     return bool(np.all(cross >= -rel_tol * scale))
+
+
+def face_groups(faces, min_k: int = 4) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The faces (vertex index sequences) of at least ``min_k`` vertices grouped by vertex
+    count, for the batched polygon functions here: ``[(face indices (g,), vertex indices
+    (g, k))]``; by default (no triangles) what a planarity test works on."""
+    by_k: dict[int, list[int]] = {}
+    for fi, f in enumerate(faces):
+        by_k.setdefault(len(f), []).append(fi)
+    return [(np.array(fis, dtype=np.int64), np.array([faces[fi] for fi in fis], dtype=np.int64))
+            for k, fis in by_k.items() if k >= min_k]
 
 
 def vector_areas(P: np.ndarray) -> np.ndarray:

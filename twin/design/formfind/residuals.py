@@ -36,9 +36,9 @@ import numpy as np
 
 from twin.design.formfind.goals import signed_fold_angle
 from twin.design.formfind.model import Built
-from twin.stock.geometry import plane_deviation, vector_areas
+from twin.stock.geometry import face_groups, plane_deviation, vector_areas
 
-__all__ = ["planarity", "face_groups", "target_distance", "residuals", "cut_polygons", "flap_polygon", "flap_corners",
+__all__ = ["planarity", "target_distance", "residuals", "cut_polygons", "flap_polygon", "flap_corners",
            "fast_check",
            "check_points", "outside_distance",
            "concave_pieces", "exact_violations", "tangled_faces", "pattern_groups", "joint_bends", "FLAP_CHAMFER"]
@@ -48,17 +48,6 @@ __all__ = ["planarity", "face_groups", "target_distance", "residuals", "cut_poly
 FLAP_CHAMFER = 1.0
 
 _TOL = 1e-6  # m, containment tolerance
-
-
-def face_groups(faces, min_k: int = 4) -> list[tuple[np.ndarray, np.ndarray]]:
-    """The faces of at least ``min_k`` vertices grouped by vertex count: ``[(face indices (g,),
-    vertex indices (g, k))]``; by default (no triangles) what :func:`planarity` works on (the
-    stop test asks every few iterations: group once)."""
-    by_k: dict[int, list[int]] = {}
-    for fi, f in enumerate(faces):
-        by_k.setdefault(len(f), []).append(fi)
-    return [(np.array(fis, dtype=np.int64), np.array([faces[fi] for fi in fis], dtype=np.int64))
-            for k, fis in by_k.items() if k >= min_k]
 
 
 def planarity(P: np.ndarray, faces, groups: list | None = None) -> np.ndarray:

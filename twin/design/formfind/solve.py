@@ -24,10 +24,11 @@ import numpy as np
 from twin.design.formfind.dynamic_relaxation import DynamicRelaxationSolver
 from twin.design.formfind.model import Built, FormModel, build
 from twin.design.formfind.projective import ProjectiveSolver, SolveResult, StopRule
-from twin.design.formfind.residuals import (concave_pieces, exact_violations, face_groups, fast_check,
-                                            outside_distance, planarity, residuals, tangled_faces)
+from twin.design.formfind.residuals import (concave_pieces, exact_violations, fast_check, outside_distance,
+                                            planarity, residuals, tangled_faces)
 from twin.design.formfind.system import GoalSystem
 from twin.errors import FormFindingError
+from twin.stock.geometry import face_groups
 
 if TYPE_CHECKING:
     from twin.records.formfind import FormFound
