@@ -215,12 +215,7 @@ def test_a_canopy_split_joins_strips_of_different_lengths_at_one_span_parameter(
     from twin.design.formfind.bridge import form_find_graph
 
     inp = DesignInputs(ROOT / "scenes" / "canopy.toml", seed=0)
-    # without twist folds: with the default 5 mm, two pieces' cuts (C189, C238, concave
-    # outlines of 72-80 % of their hulls) end with every vertex inside and an edge across the
-    # outline's notch, the known failure escalation cannot mend (0 and 10 mm converge;
-    # BENCHMARKS.md "twist folds by default"); random loop genomes converge as often with
-    # them as without
-    L, g = inp.layout(GroupingParams(seed=0, corrugations=8, split_at=(0.25, 0.5, 0.75), twist_fold=0.0))
+    L, g = inp.layout(GroupingParams(seed=0, corrugations=8, split_at=(0.25, 0.5, 0.75)))
     split = [s for s in L.specs if any(s.joined)]
     assert split and any(L.stats["splits"])
     ends: dict[int, list[float]] = {}

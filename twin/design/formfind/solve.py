@@ -9,7 +9,10 @@ settled solve leaves a piece outside its outline, the ``inside`` goals of that p
 made ten times stronger; if a face is not planar enough, isometry and planarity three times
 stronger; and the solve goes on (the projective solver then refactorises its matrix: the
 only time it does), at most ``max_escalations`` times (5: vault3's settled solve needs 4,
-each of the later ones a few pieces and 7-35 iterations).  With ``stall`` the fast mode also
+each of the later ones a few pieces and 7-35 iterations).  A piece whose pattern has every
+point inside but a cut edge across its outline's notch (a reflex corner inside the pattern,
+which no vertex goal sees) escalates too: its solver region loses the notch's side
+(:func:`_notch_cuts`), so the edge is pulled in past the corner.  With ``stall`` the fast mode also
 escalates on a stall (:class:`StallWatch`) instead of waiting for the run to settle.
 """
 
@@ -195,10 +198,13 @@ def form_find(model: FormModel, solver: str = "projective", planarity_tol: float
         vertices_in = bool(inside.all())
         inside[exact_violations(built, P, [k for k in concave if inside[k]])] = False
         flat = planarity(P, faces, fgroups).max(initial=0.0) <= planarity_tol
-        # (flat with every vertex inside, only a concave outline's polygon test failing:
-        # stronger vertex goals would not move the edge across its notch, so no escalation)
-        if (inside.all() and flat) or (flat and vertices_in) or esc >= max_escalations or its >= cap or (
-                left is not None and left <= 0):
+        # (flat with every vertex inside, only a concave outline's polygon test failing: a
+        # cut edge across the outline's notch, which stronger vertex goals would not move;
+        # the solver's region of such a piece loses the notch's side, see _notch_cuts)
+        notched = _notch_cuts(built, P, np.flatnonzero(~inside)) if (
+            flat and vertices_in and not inside.all() and esc < max_escalations) else set()
+        if (inside.all() and flat) or (flat and vertices_in and not notched) or esc >= max_escalations or \
+                its >= cap or (left is not None and left <= 0):
             break
         esc += 1
         _strengthen(built, system, set(np.flatnonzero(~inside).tolist()), sheet=not flat)
@@ -252,6 +258,66 @@ class StallWatch:
         d = [x for _, x in win]
         self.stalled = min(d[w // 2:]) >= self.ratio * min(d[: w // 2])
         return self.stalled
+
+
+def _notch_cuts(built: Built, P: np.ndarray, pieces) -> set[int]:
+    """Cut a notch out of the solver's allowed region of each of ``pieces`` whose flat
+    pattern at ``P`` (N, 3) holds a reflex corner of its stock outline: a cut edge runs across
+    the notch although both its ends are inside, and the vertex goals cannot see it.  The
+    region keeps the side of the line through the corner (moved the piece's safety margin
+    inward) parallel to the pattern's boundary edge nearest the corner, the side the pattern
+    lies on: the edge's ends are then outside the region and the inside goals pull the edge
+    in past the corner (for a convex pattern the strip it loses is only as deep as the
+    corner sat inside).  The pieces whose region changed; the stock outline the residuals
+    test against stays as it was."""
+    from shapely.geometry import Point, Polygon
+
+    from twin.design.formfind.goals2d import Regions
+
+    regs = built.regions
+    polys = list(regs.polygons)
+    changed: set[int] = set()
+    for pc in (int(k) for k in pieces):
+        cyc = built.boundary[pc]
+        n = int(built.check_regions.n_reflex[pc])
+        if len(cyc) < 3 or n == 0:
+            continue
+        B = P[cyc, :2]
+        body = Polygon(B)
+        if not body.is_valid:
+            continue
+        region = Polygon(polys[pc])
+        margin = float(built.model.pieces[pc].margin)
+        for c in built.check_regions.reflex[pc, :n]:
+            if not body.contains(Point(c)):
+                continue
+            a, b = B, np.roll(B, -1, axis=0)
+            ab = b - a
+            t = np.clip(np.einsum("ij,ij->i", c - a, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300), 0, 1)
+            e = int(np.argmin(np.linalg.norm(a + t[:, None] * ab - c, axis=1)))
+            u = ab[e] / np.linalg.norm(ab[e])
+            inward = np.array([-u[1], u[0]])  # the pattern's cycle is counter-clockwise: its inside is left
+            if np.dot(body.centroid.coords[0] - c, inward) < 0:
+                inward = -inward
+            o = c + margin * inward
+            L = 10.0 * (np.ptp(np.vstack([B, polys[pc]]), axis=0).max() + 1.0)
+            half = Polygon([o - L * u, o + L * u, o + L * u + L * inward, o - L * u + L * inward])
+            cut = region.intersection(half)
+            if cut.geom_type == "MultiPolygon":
+                cut = max(cut.geoms, key=lambda g: g.intersection(body).area)
+            if cut.geom_type != "Polygon" or cut.is_empty or cut.area < 0.5 * body.area:
+                continue
+            region = cut.simplify(0.0)
+            changed.add(pc)
+        if pc in changed:
+            polys[pc] = np.asarray(region.exterior.coords)[:-1]
+    if changed:
+        new = Regions(polys)
+        for g in built.groups:
+            if getattr(g, "regions", None) is regs:
+                g.regions = new
+        built.regions = new
+    return changed
 
 
 def _strengthen(built: Built, system: GoalSystem, pieces: set[int], sheet: bool = False) -> None:
