@@ -296,8 +296,8 @@ def _notch_cuts(built: Built, P: np.ndarray, pieces) -> set[int]:
             t = np.clip(np.einsum("ij,ij->i", c - a, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300), 0, 1)
             e = int(np.argmin(np.linalg.norm(a + t[:, None] * ab - c, axis=1)))
             u = ab[e] / np.linalg.norm(ab[e])
-            inward = np.array([-u[1], u[0]])  # the pattern's cycle is counter-clockwise: its inside is left
-            if np.dot(body.centroid.coords[0] - c, inward) < 0:
+            inward = np.array([-u[1], u[0]])  # left of the edge; toward the pattern's centroid
+            if np.dot(np.asarray(body.centroid.coords[0]) - c, inward) < 0:
                 inward = -inward
             o = c + margin * inward
             L = 10.0 * (np.ptp(np.vstack([B, polys[pc]]), axis=0).max() + 1.0)
