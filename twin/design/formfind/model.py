@@ -24,6 +24,7 @@ import numpy as np
 
 from twin.design.formfind import goals as G
 from twin.errors import FormFindingError
+from twin.stock.geometry import face_groups
 
 __all__ = ["Weights", "PieceSpec", "FormModel", "Built", "build"]
 
@@ -398,11 +399,8 @@ def build(model: FormModel) -> Built:
                 flap_edges[jn.piece_b].append((jn.pat_b[1], jn.pat_b[0], jn.width, jn.side_b))
     # ---- goal groups
     groups: list[G.GoalGroup] = []
-    by_k: dict[int, list[int]] = {}
-    for fi, f in enumerate(faces):
-        by_k.setdefault(len(f), []).append(fi)
-    for k, fis in sorted(by_k.items()):
-        idx3 = np.array([faces[fi] for fi in fis])
+    for fis, idx3 in sorted(face_groups(faces, min_k=1), key=lambda g: g[1].shape[1]):
+        k = idx3.shape[1]
         idxp = np.array([face_pat[fi] for fi in fis])
         if W.isometry > 0:
             groups.append(G.Isometry(idx=np.hstack([idx3, idxp]), weight=W.isometry, name="isometry"))

@@ -346,8 +346,8 @@ def sheet_areas(built: Built, P: np.ndarray) -> tuple[float, float]:
     """Total area (m²) of the 3D faces and of their flat patterns at points ``P`` (N, 3):
     the norms of the faces' Newell vector areas (the area of a planar face; of a warped one,
     its projection on the best plane)."""
-    return tuple(float(sum(np.linalg.norm(vector_areas(P[idx]), axis=-1).sum() for _, idx in face_groups(faces, 3)))
-                 for faces in (built.model.faces, built.face_pat))
+    return tuple(float(sum(np.linalg.norm(vector_areas(P[g[1]]), axis=-1).sum() for g in groups))
+                 for groups in (_face_sizes(built), pattern_groups(built)))
 
 
 def _start_areas(built: Built) -> tuple[float, float]:
@@ -378,14 +378,11 @@ def residuals(built: Built, P: np.ndarray, exact_boundary: bool = True) -> dict:
         mism = np.abs(np.linalg.norm(P[ja[:, 0]] - P[ja[:, 1]], axis=1) - np.linalg.norm(P[jb[:, 0]] - P[jb[:, 1]], axis=1))
     else:
         mism = np.zeros(0)
-    # isometry: all vertex pairs of each face, faces of one size at a time
+    # isometry: all vertex pairs of each face, faces of one size at a time (a face and its
+    # pattern have as many vertices: the two groupings hold the same faces in the same order)
     iso = 0.0
-    by_size: dict[int, list[int]] = {}
-    for fi, f in enumerate(faces):
-        by_size.setdefault(len(f), []).append(fi)
-    for fis in by_size.values():
-        X = P[np.array([faces[fi] for fi in fis])]  # (g, k, 3)
-        U = P[np.array([built.face_pat[fi] for fi in fis])]
+    for (_, idx3), (_, idxp, _) in zip(_face_sizes(built), pattern_groups(built)):
+        X, U = P[idx3], P[idxp]  # (g, k, 3)
         dX = np.linalg.norm(X[:, :, None] - X[:, None], axis=3)
         dU = np.linalg.norm(U[:, :, None] - U[:, None], axis=3)
         iso = max(iso, float(np.abs(dX - dU).max()))

@@ -288,19 +288,20 @@ def _notch_cuts(built: Built, P: np.ndarray, pieces) -> set[int]:
             continue
         region = Polygon(polys[pc])
         margin = float(built.model.pieces[pc].margin)
+        ab = np.roll(B, -1, axis=0) - B  # the pattern's boundary edges B[i] -> B[i + 1]
+        ab2 = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300)
+        centroid = np.asarray(body.centroid.coords[0])
+        L = 10.0 * (np.ptp(np.vstack([B, polys[pc]]), axis=0).max() + 1.0)
         for c in built.check_regions.reflex[pc, :n]:
             if not body.contains(Point(c)):
                 continue
-            a, b = B, np.roll(B, -1, axis=0)
-            ab = b - a
-            t = np.clip(np.einsum("ij,ij->i", c - a, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300), 0, 1)
-            e = int(np.argmin(np.linalg.norm(a + t[:, None] * ab - c, axis=1)))
+            t = np.clip(np.einsum("ij,ij->i", c - B, ab) / ab2, 0, 1)
+            e = int(np.argmin(np.linalg.norm(B + t[:, None] * ab - c, axis=1)))
             u = ab[e] / np.linalg.norm(ab[e])
             inward = np.array([-u[1], u[0]])  # left of the edge; toward the pattern's centroid
-            if np.dot(np.asarray(body.centroid.coords[0]) - c, inward) < 0:
+            if np.dot(centroid - c, inward) < 0:
                 inward = -inward
             o = c + margin * inward
-            L = 10.0 * (np.ptp(np.vstack([B, polys[pc]]), axis=0).max() + 1.0)
             half = Polygon([o - L * u, o + L * u, o + L * u + L * inward, o - L * u + L * inward])
             cut = region.intersection(half)
             if cut.geom_type == "MultiPolygon":
